@@ -1,0 +1,65 @@
+"""The MuJoCo model of the iiwa + needle, generated from the one URDF (iiwa_sim/models).
+
+Kinematics, limits and inertias come from the URDF unchanged; this module adds only what MuJoCo
+needs on top: capsules for the URDF's capsule-cylinders, sites on the tool, gravity compensation,
+joint-position actuators and the physics time step.
+"""
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from .description import JOINT_NAMES, urdf_path
+TOOL_BASE_SITE = "tool_base"
+TIP_SITE = "needle_tip"
+
+# Position-servo stiffness [Nm/rad] per joint, and joint damping / reflected rotor inertia: the iiwa's
+# harmonic drives make the armature large, which is what keeps a stiff servo stable at 1 kHz.
+DEFAULT_KP = (3000.0, 3000.0, 1500.0, 1500.0, 800.0, 300.0, 300.0)
+ARMATURE = (0.4, 0.4, 0.3, 0.3, 0.2, 0.1, 0.1)
+DAMPING = (1.0, 1.0, 0.8, 0.8, 0.5, 0.2, 0.2)
+
+
+def build_spec(path: str | os.PathLike | None = None, timestep: float = 0.001,
+               kp: tuple[float, ...] = DEFAULT_KP) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec.from_file(str(path or urdf_path()))
+    spec.compiler.fusestatic = False   # keep the flange and needle_tip frames as bodies
+    spec.compiler.discardvisual = False  # geoms without contacts (below) are still drawn
+    spec.option.timestep = timestep
+    for geom in spec.geoms:
+        if geom.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+        # Planned motions are collision-checked; the simulator only tracks them.
+        geom.contype = 0
+        geom.conaffinity = 0
+    for body in spec.bodies:
+        body.gravcomp = 1.0
+    spec.body("iiwa_link_ee").add_site(name=TOOL_BASE_SITE)
+    spec.body("needle_tip").add_site(name=TIP_SITE)
+    for index, name in enumerate(JOINT_NAMES):
+        joint = spec.joint(name)
+        joint.armature = ARMATURE[index]
+        joint.damping = [DAMPING[index], 0.0, 0.0]   # linear term only
+        actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator.set_to_position(kp=kp[index], kv=2.0 * np.sqrt(kp[index] * ARMATURE[index]))
+        actuator.ctrlrange = joint.range
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    return spec
+
+
+def build_model(path: str | os.PathLike | None = None, timestep: float = 0.001) -> mujoco.MjModel:
+    return build_spec(path, timestep).compile()
+
+
+def joint_addresses(model: mujoco.MjModel) -> np.ndarray:
+    """qpos indices of iiwa_joint_1..7."""
+    return np.array([model.jnt_qposadr[model.joint(name).id] for name in JOINT_NAMES])
+
+
+def site_positions(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tool base and needle tip positions [m] at q, by MuJoCo's own forward kinematics."""
+    data.qpos[joint_addresses(model)] = q
+    mujoco.mj_kinematics(model, data)
+    return data.site(TOOL_BASE_SITE).xpos.copy(), data.site(TIP_SITE).xpos.copy()

@@ -1,0 +1,314 @@
+"""Validity checks of configurations and of joint-space edges.
+
+Every check is a signed margin: >= 0 passes, in the check's own unit (m or rad). Each check also has
+per-joint motion bounds w (unit per rad) such that moving from q by dq changes its value by at most
+w @ |dq|. A sample with margin m therefore certifies every configuration within m / (w @ |dq|) of it
+along an edge: the edge check steps by exactly that, so the constraint holds on the whole segment,
+not only at samples. The bounds come from the robot model (RobotModel.motion_weights).
+"""
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import coal
+
+from .constraint import RcmConstraint, tool_geometry
+from .obstacles import Obstacle
+from .robot import RobotModel
+
+EDGE_MODES = ("dense", "nodes_only")
+
+
+@dataclass(frozen=True)
+class CheckSettings:
+    """Which checks are on. The RCM distance check is always on."""
+    orientation: bool = True
+    safety_radius: bool = True
+    self_collision: bool = True
+    joint_limits: bool = True
+    obstacles: bool = True
+    edges: str = "dense"          # "dense": certified along every edge; "nodes_only": the seed's way
+
+    def __post_init__(self):
+        if self.edges not in EDGE_MODES:
+            raise ValueError(f"checks.edges must be one of {EDGE_MODES}, got {self.edges!r}")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "CheckSettings":
+        unknown = set(values) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown checks: {sorted(unknown)}")
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class CheckValue:
+    name: str
+    value: float
+    limit: float
+    margin: float
+    unit: str
+    detail: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.margin >= 0.0
+
+    def __str__(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        requirement = {"rcm": f"<= {self.limit:.6g}{unit}", "rcm_between": "in (0, 1) along base -> tip",
+                       "orientation": "< 0 (tool axis . outward normal)",
+                       "max_tilt": f"<= {self.limit:.6g}{unit}", "safety_tip": f"<= {self.limit:.6g}{unit}",
+                       "safety_base": f">= {self.limit:.6g}{unit}",
+                       "joint_limits": f"within +-{abs(self.limit):.6g}{unit}"}.get(self.name, f">= 0{unit}")
+        text = f"{self.name}: {self.value:.6g}{unit} (must be {requirement})"
+        return f"{text} [{self.detail}]" if self.detail else text
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    values: tuple[CheckValue, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(v.ok for v in self.values)
+
+    @property
+    def failures(self) -> tuple[CheckValue, ...]:
+        return tuple(v for v in self.values if not v.ok)
+
+    def get(self, name: str) -> CheckValue:
+        return next(v for v in self.values if v.name == name)
+
+    def message(self) -> str:
+        return "; ".join(str(v) for v in self.failures) if self.failures else "all checks pass"
+
+
+@dataclass(frozen=True)
+class EdgeReport:
+    ok: bool
+    samples: int
+    fraction: float                 # where along the edge the check stopped (1.0 = whole edge)
+    failure: CheckReport | None = None
+    reason: str = ""
+
+
+class ValidityChecker:
+    """All checks of one problem (robot, RCM constraint, settings, obstacles). Thread-safe: each
+    thread gets its own Pinocchio/coal scratch data."""
+
+    def __init__(self, robot: RobotModel, constraint: RcmConstraint,
+                 settings: CheckSettings = CheckSettings(), obstacles: tuple[Obstacle, ...] = (),
+                 min_edge_step: float = 1e-3):
+        self.robot = robot
+        self.constraint = constraint
+        self.settings = settings
+        self.obstacles = tuple(obstacles)
+        self.min_edge_step = min_edge_step   # fraction of the edge
+        self._local = threading.local()
+        self._build_rows()
+        self._build_collision_model()
+
+    # -- set-up -------------------------------------------------------------------------------
+    def _build_rows(self) -> None:
+        """Names, units and motion bounds of the scalar (non-collision) checks, in evaluation order."""
+        robot, c, s = self.robot, self.constraint, self.settings
+        segment = robot.tool_motion_weights("segment")
+        base = robot.tool_motion_weights("base")
+        tip = robot.tool_motion_weights("tip")
+        turn = robot.tool_rotation_weights()
+        reach = robot.tool_length + c.tolerance
+        rows = [("rcm", "m", c.tolerance, segment),
+                # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
+                ("rcm_between", "", 1.0, base + reach * turn)]
+        if s.orientation and c.has_orientation:
+            rows.append(("orientation", "", 0.0, turn))
+            if c.max_tilt > 0.0:
+                rows.append(("max_tilt", "rad", c.max_tilt, turn))
+        if s.safety_radius and c.safety_radius > 0.0:
+            rows += [("safety_tip", "m", c.safety_radius, tip), ("safety_base", "m", c.safety_radius, base)]
+        self._row_names = tuple(r[0] for r in rows)
+        self._row_units = tuple(r[1] for r in rows)
+        self._row_limits = tuple(r[2] for r in rows)
+        self._row_weights = np.array([r[3] for r in rows])
+
+    def _build_collision_model(self) -> None:
+        robot, s = self.robot, self.settings
+        geom = pin.GeometryModel()
+        capsules = robot.capsules
+        indices = [geom.addGeometryObject(pin.GeometryObject(
+            c.name, c.joint, c.placement, coal.Capsule(c.radius, 2 * c.half_length))) for c in capsules]
+        pairs, weights, kinds = [], [], []
+        if s.self_collision:
+            for i, first in enumerate(capsules):
+                for j in range(i + 1, len(capsules)):
+                    second = capsules[j]
+                    if self._always_excluded(first, second):
+                        continue
+                    # Only the joints between the two bodies move one relative to the other.
+                    near, far = sorted((first, second), key=lambda c: c.joint)
+                    pairs.append((indices[i], indices[j]))
+                    weights.append(robot.motion_weights(far.joint, far.ends, from_joint=near.joint))
+                    kinds.append("self_collision")
+        if s.obstacles:
+            for obstacle in self.obstacles:
+                shape, pose = obstacle.geometry()
+                index = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, pose, shape))
+                for capsule, capsule_index in zip(capsules, indices):
+                    pairs.append((index, capsule_index))
+                    weights.append(robot.motion_weights(capsule.joint, capsule.ends))
+                    kinds.append("obstacles")
+        for a, b in pairs:
+            geom.addCollisionPair(pin.CollisionPair(a, b))
+        self._geom = geom
+        self._pair_names = tuple(f"{geom.geometryObjects[a].name} / {geom.geometryObjects[b].name}"
+                                 for a, b in pairs)
+        self._pair_kinds = tuple(kinds)
+        self._pair_weights = np.array(weights).reshape(len(pairs), robot.nq)
+        self._all_weights = np.vstack([self._row_weights, self._pair_weights])
+
+    def _always_excluded(self, first, second) -> bool:
+        """Pairs that cannot or always touch: same body, adjacent bodies, and two links meeting in a
+        knuckle (joints a+1 and a+2 share an origin, so links a and a+2 overlap there). The tool is
+        still checked against the link beyond a knuckle."""
+        low, high = sorted((first.joint, second.joint))
+        if high - low <= 1:
+            return True
+        placements = self.robot.model.jointPlacements
+        knuckle = high - low == 2 and np.linalg.norm(placements[high].translation) < 1e-9
+        return knuckle and not (first.is_tool or second.is_tool)
+
+    # -- per-thread data ------------------------------------------------------------------------
+    def _scratch(self):
+        local = self._local
+        if not hasattr(local, "data"):
+            local.data = self.robot.model.createData()
+            local.geom_data = pin.GeometryData(self._geom)
+        return local
+
+    # -- evaluation -----------------------------------------------------------------------------
+    def _measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values and margins of every scalar check row, then of every collision pair."""
+        robot, c = self.robot, self.constraint
+        local = self._scratch()
+        data = local.data
+        pin.forwardKinematics(robot.model, data, q)
+        base = pin.updateFramePlacement(robot.model, data, robot.flange_frame).translation
+        tip = pin.updateFramePlacement(robot.model, data, robot.tip_frame).translation
+        g = tool_geometry(base, tip, c.point)
+        values, margins = [g.rcm_distance, g.foot], [c.tolerance - g.rcm_distance,
+                                                     robot.tool_length * min(g.foot, 1.0 - g.foot)]
+        names = self._row_names
+        if "orientation" in names:
+            cos_inward = -float(g.axis @ c.outward_normal)
+            values.append(-cos_inward)
+            margins.append(math.asin(max(-1.0, min(1.0, cos_inward))))
+            if "max_tilt" in names:
+                tilt = math.acos(max(-1.0, min(1.0, cos_inward)))
+                values.append(tilt)
+                margins.append(c.max_tilt - tilt)
+        if "safety_tip" in names:
+            values += [g.tip_distance, g.base_distance]
+            margins += [c.safety_radius - g.tip_distance, g.base_distance - c.safety_radius]
+        if self._pair_names:
+            pin.updateGeometryPlacements(robot.model, data, self._geom, local.geom_data)
+            pin.computeDistances(self._geom, local.geom_data)
+            distances = [r.min_distance for r in local.geom_data.distanceResults]
+            values += distances
+            margins += distances
+        return np.array(values), np.array(margins)
+
+    def _limits_margin(self, q: np.ndarray) -> np.ndarray:
+        return np.minimum(q - self.robot.lower, self.robot.upper - q)
+
+    def _validate_shape(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.nq,):
+            raise ValueError(f"a configuration has {self.robot.nq} joint angles, got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"configuration must be finite, got {q.tolist()}")
+        return q
+
+    def is_valid(self, q) -> bool:
+        q = self._validate_shape(q)
+        if self.settings.joint_limits and np.any(self._limits_margin(q) < 0):
+            return False
+        return bool(np.all(self._measure(q)[1] >= 0.0))
+
+    def check(self, q) -> CheckReport:
+        """Every check at q, by name with value, limit and margin."""
+        q = self._validate_shape(q)
+        values, margins = self._measure(q)
+        n_rows = len(self._row_names)
+        report = [CheckValue(name, float(values[i]), float(limit), float(margins[i]), unit)
+                  for i, (name, unit, limit) in enumerate(zip(self._row_names, self._row_units,
+                                                              self._row_limits))]
+        if self.settings.joint_limits:
+            limit_margins = self._limits_margin(q)
+            worst = int(np.argmin(limit_margins))
+            report.append(CheckValue("joint_limits", float(q[worst]), float(
+                self.robot.upper[worst] if q[worst] > 0 else self.robot.lower[worst]),
+                float(limit_margins[worst]), "rad", self.robot.joint_names[worst]))
+        pair_values = values[n_rows:]
+        for kind in ("self_collision", "obstacles"):
+            indices = [k for k, pair_kind in enumerate(self._pair_kinds) if pair_kind == kind]
+            if indices:
+                k = min(indices, key=lambda k: pair_values[k])
+                report.append(CheckValue(kind, float(pair_values[k]), 0.0, float(pair_values[k]), "m",
+                                         self._pair_names[k]))
+        return CheckReport(tuple(report))
+
+    def check_edge(self, q0, q1) -> EdgeReport:
+        """Validate the straight joint-space segment q0 -> q1 (both ends included).
+
+        dense: steps by the certified radius of each sample (see the module docstring), so every
+        configuration on the segment passes. nodes_only: only q1, as the seed code did.
+        """
+        q0, q1 = self._validate_shape(q0), self._validate_shape(q1)
+        if self.settings.edges == "nodes_only":
+            if self.is_valid(q1):
+                return EdgeReport(True, 1, 1.0)
+            return EdgeReport(False, 1, 1.0, self.check(q1), "end configuration invalid")
+        if self.settings.joint_limits and (np.any(self._limits_margin(q0) < 0) or
+                                           np.any(self._limits_margin(q1) < 0)):
+            # The joint box is convex: ends inside means the whole segment is inside.
+            bad = q0 if np.any(self._limits_margin(q0) < 0) else q1
+            return EdgeReport(False, 0, 0.0, self.check(bad), "joint limits")
+        delta = q1 - q0
+        rates = self._all_weights @ np.abs(delta)   # bound on |d check| per unit of edge fraction
+        moving = rates > 0.0
+        s, samples = 0.0, 0
+        while True:
+            q = q0 + s * delta
+            margins = self._measure(q)[1]
+            samples += 1
+            if np.any(margins < 0.0):
+                return EdgeReport(False, samples, s, self.check(q), "check failed on the edge")
+            step = float(np.min(margins[moving] / rates[moving])) if np.any(moving) else math.inf
+            if s + step >= 1.0:   # the certified ball of this sample covers the rest, q1 included
+                return EdgeReport(True, samples, 1.0)
+            if step < self.min_edge_step:
+                return self._explain_stall(q0, delta, rates, moving, s, samples)
+            s += step
+
+    def _explain_stall(self, q0, delta, rates, moving, s, samples) -> EdgeReport:
+        """Certified steps shrank below min_edge_step: a check nears its limit. Scan on at that step
+        to report the violation if there is one; if the margins recover instead, the edge still
+        grazes a limit closer than can be certified, and is rejected as such."""
+        stalled_at = s
+        while s < 1.0:
+            s = min(1.0, s + self.min_edge_step)
+            q = q0 + s * delta
+            margins = self._measure(q)[1]
+            samples += 1
+            if np.any(margins < 0.0):
+                return EdgeReport(False, samples, s, self.check(q), "check failed on the edge")
+            if np.min(margins[moving] / rates[moving]) >= self.min_edge_step:
+                break
+        return EdgeReport(False, samples, stalled_at, self.check(q0 + stalled_at * delta),
+                          f"edge not certified: near {stalled_at:.1%} of its length it runs closer to a "
+                          "check's limit than the certified resolution")

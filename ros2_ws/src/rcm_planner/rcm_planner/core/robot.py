@@ -1,0 +1,175 @@
+"""The robot: an immutable model loaded from the one URDF, and per-thread scratch data.
+
+Follows Pinocchio's split: `RobotModel` never changes after loading and may be shared by threads;
+each thread evaluates configurations in its own `RobotData`.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from iiwa_sim.description import JOINT_NAMES, urdf_path as default_urdf_path
+
+FLANGE_FRAME = "iiwa_link_ee"  # the tool base
+TIP_FRAME = "needle_tip"
+TOOL_LINK = "needle"
+
+
+@dataclass(frozen=True)
+class CapsuleGeometry:
+    """A collision capsule of the robot: its axis is the z axis of `placement` (in the frame of its
+    parent joint), cap centres at +-half_length."""
+    name: str
+    joint: int        # Pinocchio joint index (0 = fixed to the world)
+    placement: pin.SE3
+    half_length: float
+    radius: float
+
+    @property
+    def ends(self) -> tuple[np.ndarray, np.ndarray]:
+        axis = self.placement.rotation[:, 2] * self.half_length
+        return self.placement.translation - axis, self.placement.translation + axis
+
+    @property
+    def is_tool(self) -> bool:
+        return self.name.startswith(TOOL_LINK)
+
+
+def _revolute_axis(joint_model) -> np.ndarray:
+    kind = joint_model.shortname()
+    axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+    if kind in axes:
+        return np.array(axes[kind])
+    if kind == "JointModelRevoluteUnaligned":
+        return np.asarray(joint_model.axis, dtype=float)
+    raise ValueError(f"only revolute joints are supported, got {kind}")
+
+
+class RobotModel:
+    """Immutable kinematic and collision model of the iiwa + needle."""
+
+    def __init__(self, urdf_path: str | os.PathLike | None = None):
+        self.urdf_path = Path(urdf_path) if urdf_path else default_urdf_path()
+        urdf = str(self.urdf_path)
+        self.model = pin.buildModelFromUrdf(urdf)
+        names = tuple(self.model.names[1:])
+        if names != JOINT_NAMES:
+            raise ValueError(f"{urdf}: expected joints {JOINT_NAMES}, got {names}")
+        self.nq = self.model.nq
+        self.joint_names = JOINT_NAMES
+        self.lower = self.model.lowerPositionLimit.copy()
+        self.upper = self.model.upperPositionLimit.copy()
+        self.velocity_limit = self.model.velocityLimit.copy()
+        self.effort_limit = self.model.effortLimit.copy()
+        self.flange_frame = self.model.getFrameId(FLANGE_FRAME)
+        self.tip_frame = self.model.getFrameId(TIP_FRAME)
+        flange_to_tip = self.model.frames[self.tip_frame].placement.translation - \
+            self.model.frames[self.flange_frame].placement.translation
+        self.tool_length = float(np.linalg.norm(flange_to_tip))
+        flange_z = self.model.frames[self.flange_frame].placement.rotation[:, 2]
+        if self.tool_length == 0.0 or abs(flange_to_tip @ flange_z / self.tool_length - 1.0) > 1e-9:
+            raise ValueError(f"{urdf}: the tool must run along the +z axis of {FLANGE_FRAME}")
+        self.axes = [_revolute_axis(self.model.joints[j]) for j in range(1, self.model.njoints)]
+        self.capsules = self._load_capsules(urdf)
+        self.tool_joint = self.model.frames[self.tip_frame].parentJoint
+        # Tool points in the tool joint's frame, for motion bounds.
+        self._tool_base_local = self.model.frames[self.flange_frame].placement.translation.copy()
+        self._tool_tip_local = self.model.frames[self.tip_frame].placement.translation.copy()
+
+    def _load_capsules(self, urdf: str) -> list[CapsuleGeometry]:
+        # URDF has no capsule element: the description's cylinders are capsules whose cap centres are
+        # the end faces (see the comment in the URDF).
+        geom = pin.buildGeomFromUrdf(self.model, urdf, pin.GeometryType.COLLISION)
+        capsules = []
+        for obj in geom.geometryObjects:
+            if not isinstance(obj.geometry, coal.Cylinder):
+                raise ValueError(f"{urdf}: collision {obj.name} must be a cylinder (read as a capsule)")
+            capsules.append(CapsuleGeometry(obj.name, int(obj.parentJoint), pin.SE3(obj.placement),
+                                            float(obj.geometry.halfLength), float(obj.geometry.radius)))
+        return capsules
+
+    def create_data(self) -> "RobotData":
+        return RobotData(self)
+
+    def reach_from_axis(self, joint: int, point_joint: int, point_local: np.ndarray) -> float:
+        """Upper bound, over all configurations, of the distance of a point fixed to joint
+        `point_joint` (coordinates `point_local` in its frame) from the axis of joint `joint`.
+
+        Rotating joint `joint` by dq moves the point by at most this times |dq|; joints after the point's
+        joint do not move it (bound 0). Used to derive the edge-check resolution.
+        """
+        if joint > point_joint or joint == 0:
+            return 0.0
+        axis = self.axes[joint - 1]
+        placements = self.model.jointPlacements
+        # First rigid vector seen from joint `joint`: to the next joint origin, or to the point itself.
+        first = point_local if joint == point_joint else placements[joint + 1].translation
+        bound = float(np.linalg.norm(first - axis * (first @ axis)))
+        if joint < point_joint:
+            bound += sum(float(np.linalg.norm(placements[k].translation))
+                         for k in range(joint + 2, point_joint + 1))
+            bound += float(np.linalg.norm(point_local))
+        return bound
+
+    def motion_weights(self, point_joint: int, points_local, from_joint: int = 0) -> np.ndarray:
+        """Per-joint bounds [m/rad] on the motion of a rigid set of points (joint `point_joint`),
+        relative to the body of joint `from_joint`: |displacement| <= weights @ |dq|."""
+        weights = np.zeros(self.nq)
+        for j in range(from_joint + 1, point_joint + 1):
+            weights[j - 1] = max(self.reach_from_axis(j, point_joint, p) for p in points_local)
+        return weights
+
+    def tool_motion_weights(self, which: str = "segment") -> np.ndarray:
+        points = {"segment": (self._tool_base_local, self._tool_tip_local),
+                  "base": (self._tool_base_local,), "tip": (self._tool_tip_local,)}[which]
+        return self.motion_weights(self.tool_joint, points)
+
+    def tool_rotation_weights(self) -> np.ndarray:
+        """Per-joint bounds on the turning of the tool axis: it turns by at most weights @ |dq| [rad].
+        Joints before the tool's joint count 1; the tool's own joint counts 0 when the straight tool
+        lies on its axis (joint 7 spins the needle about itself)."""
+        weights = np.ones(self.nq)
+        weights[self.tool_joint:] = 0.0
+        tool_axis = self._tool_tip_local - self._tool_base_local
+        tool_axis /= np.linalg.norm(tool_axis)
+        own_axis = self.axes[self.tool_joint - 1]
+        weights[self.tool_joint - 1] = 0.0 if abs(abs(tool_axis @ own_axis) - 1.0) < 1e-12 else 1.0
+        return weights
+
+    def within_limits(self, q: np.ndarray) -> bool:
+        return bool(np.all(q >= self.lower) and np.all(q <= self.upper))
+
+
+class RobotData:
+    """Per-thread scratch space for one RobotModel: forward kinematics results."""
+
+    def __init__(self, robot: RobotModel):
+        self.robot = robot
+        self.data = robot.model.createData()
+
+    def update(self, q: np.ndarray) -> None:
+        model = self.robot.model
+        pin.forwardKinematics(model, self.data, q)
+        pin.updateFramePlacement(model, self.data, self.robot.flange_frame)
+        pin.updateFramePlacement(model, self.data, self.robot.tip_frame)
+
+    def tool(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tool base (flange) and needle tip positions [m] in the base frame."""
+        self.update(q)
+        return (self.data.oMf[self.robot.flange_frame].translation.copy(),
+                self.data.oMf[self.robot.tip_frame].translation.copy())
+
+    def flange_pose(self) -> pin.SE3:
+        return self.data.oMf[self.robot.flange_frame]
+
+    def flange_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """6x7 Jacobian of the flange, LOCAL_WORLD_ALIGNED (linear velocity of the flange origin,
+        angular velocity in base axes). Call after update(q)."""
+        pin.computeJointJacobians(self.robot.model, self.data, q)
+        return pin.getFrameJacobian(self.robot.model, self.data, self.robot.flange_frame,
+                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
