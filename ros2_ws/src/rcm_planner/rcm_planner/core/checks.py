@@ -188,6 +188,7 @@ class ValidityChecker:
         if not hasattr(local, "data"):
             local.data = self.robot.model.createData()
             local.geom_data = pin.GeometryData(self._geom)
+            local.distance_results = list(local.geom_data.distanceResults)  # wrapped once
         return local
 
     # -- evaluation -----------------------------------------------------------------------------
@@ -217,7 +218,7 @@ class ValidityChecker:
         if self._pair_names:
             pin.updateGeometryPlacements(robot.model, data, self._geom, local.geom_data)
             pin.computeDistances(self._geom, local.geom_data)
-            distances = [r.min_distance for r in local.geom_data.distanceResults]
+            distances = [r.min_distance for r in local.distance_results]
             values += distances
             margins += distances
         return np.array(values), np.array(margins)
@@ -281,19 +282,38 @@ class ValidityChecker:
         delta = q1 - q0
         rates = self._all_weights @ np.abs(delta)   # bound on |d check| per unit of edge fraction
         moving = rates > 0.0
-        s, samples = 0.0, 0
-        while True:
-            q = q0 + s * delta
-            margins = self._measure(q)[1]
+        samples = 0
+
+        def radius_at(s: float) -> float:
+            """Certified radius (edge fraction) of the sample at s; negative if it fails."""
+            nonlocal samples
             samples += 1
+            margins = self._measure(q0 + s * delta)[1]
             if np.any(margins < 0.0):
-                return EdgeReport(False, samples, s, self.check(q), "check failed on the edge")
-            step = float(np.min(margins[moving] / rates[moving])) if np.any(moving) else math.inf
-            if s + step >= 1.0:   # the certified ball of this sample covers the rest, q1 included
-                return EdgeReport(True, samples, 1.0)
-            if step < self.min_edge_step:
-                return self._explain_stall(q0, delta, rates, moving, s, samples)
-            s += step
+                return -1.0
+            return float(np.min(margins[moving] / rates[moving])) if np.any(moving) else math.inf
+
+        # Balls around samples must chain from 0 to 1. Each new sample is placed one expected radius
+        # past the covered part, so that its own ball reaches back; if it does not, a sample at
+        # the edge of the covered part closes the gap.
+        radius = radius_at(0.0)
+        if radius < 0.0:
+            return EdgeReport(False, samples, 0.0, self.check(q0), "check failed at the start")
+        covered = radius
+        while covered < 1.0:
+            if radius < self.min_edge_step:
+                return self._explain_stall(q0, delta, rates, moving, covered, samples)
+            ahead = min(1.0, covered + 0.9 * radius)
+            ahead_radius = radius_at(ahead)
+            if ahead_radius >= 0.0 and ahead - ahead_radius <= covered:
+                covered, radius = ahead + ahead_radius, ahead_radius
+                continue
+            radius = radius_at(covered)
+            if radius < 0.0:
+                return EdgeReport(False, samples, covered, self.check(q0 + covered * delta),
+                                  "check failed on the edge")
+            covered += radius
+        return EdgeReport(True, samples, 1.0)
 
     def _explain_stall(self, q0, delta, rates, moving, s, samples) -> EdgeReport:
         """Certified steps shrank below min_edge_step: a check nears its limit. Scan on at that step

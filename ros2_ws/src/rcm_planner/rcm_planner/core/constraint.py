@@ -78,11 +78,15 @@ class ToolGeometry:
 
 
 def tool_geometry(base: np.ndarray, tip: np.ndarray, point: np.ndarray) -> ToolGeometry:
+    # Scalar arithmetic on purpose: this runs for every sample of every edge.
     along = tip - base
-    length = float(np.linalg.norm(along))
+    length = math.sqrt(along @ along)
     axis = along / length
     to_point = point - base
     foot_m = float(to_point @ axis)
-    closest = base + min(max(foot_m, 0.0), length) * axis
-    return ToolGeometry(float(np.linalg.norm(point - closest)), foot_m / length, axis,
-                        float(np.linalg.norm(to_point)), float(np.linalg.norm(tip - point)))
+    base_distance = math.sqrt(to_point @ to_point)
+    clamped = min(max(foot_m, 0.0), length)
+    perpendicular = to_point - foot_m * axis
+    rcm_distance = math.sqrt(perpendicular @ perpendicular + (foot_m - clamped) ** 2)
+    to_tip = tip - point
+    return ToolGeometry(rcm_distance, foot_m / length, axis, base_distance, math.sqrt(to_tip @ to_tip))

@@ -21,10 +21,10 @@ def rcm_residual(robot_data: RobotData, q: np.ndarray, point: np.ndarray) -> np.
 
 
 def rcm_residual_jacobian(robot_data: RobotData, q: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Residual (2,) and its Jacobian (2, 7)."""
-    robot_data.update(q)
+    """Residual (2,) and its Jacobian (2, 7). Leaves robot_data updated at q, with Jacobians."""
+    robot_data.update(q, jacobians=True)
     pose = robot_data.flange_pose()
-    jacobian = robot_data.flange_jacobian(q)
+    jacobian = robot_data.flange_jacobian()
     linear, angular = jacobian[:3], jacobian[3:]
     offset = point - pose.translation
     rows = []

@@ -152,24 +152,29 @@ class RobotData:
         self.robot = robot
         self.data = robot.model.createData()
 
-    def update(self, q: np.ndarray) -> None:
+    def update(self, q: np.ndarray, jacobians: bool = False) -> None:
+        """Forward kinematics at q (and the joint Jacobians, for flange_jacobian)."""
         model = self.robot.model
-        pin.forwardKinematics(model, self.data, q)
+        if jacobians:
+            pin.computeJointJacobians(model, self.data, q)   # includes forward kinematics
+        else:
+            pin.forwardKinematics(model, self.data, q)
         pin.updateFramePlacement(model, self.data, self.robot.flange_frame)
         pin.updateFramePlacement(model, self.data, self.robot.tip_frame)
 
     def tool(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tool base (flange) and needle tip positions [m] in the base frame."""
         self.update(q)
-        return (self.data.oMf[self.robot.flange_frame].translation.copy(),
-                self.data.oMf[self.robot.tip_frame].translation.copy())
+        return self.flange_pose().translation.copy(), self.tip_position().copy()
 
     def flange_pose(self) -> pin.SE3:
         return self.data.oMf[self.robot.flange_frame]
 
-    def flange_jacobian(self, q: np.ndarray) -> np.ndarray:
+    def tip_position(self) -> np.ndarray:
+        return self.data.oMf[self.robot.tip_frame].translation
+
+    def flange_jacobian(self) -> np.ndarray:
         """6x7 Jacobian of the flange, LOCAL_WORLD_ALIGNED (linear velocity of the flange origin,
-        angular velocity in base axes). Call after update(q)."""
-        pin.computeJointJacobians(self.robot.model, self.data, q)
+        angular velocity in base axes). Needs update(q, jacobians=True) first."""
         return pin.getFrameJacobian(self.robot.model, self.data, self.robot.flange_frame,
                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)

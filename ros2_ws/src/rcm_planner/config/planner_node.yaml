@@ -1,0 +1,45 @@
+# Parameters of planner_node (ROS 2 parameter file), also read by the offline tools (rcm bench).
+planner_node:
+  ros__parameters:
+    problem: seed_strict            # default constraint, checks and scene (config/<problem>.yaml)
+    default_planner: rrt_connect
+    time_limit: 5.0                 # s, default for requests that give none
+    # Time parameterization (toppra) and the trajectory sent to the controller.
+    velocity_scale: 0.5             # fraction of the iiwa 7 velocity limits
+    acceleration_limit: 2.0         # rad/s^2, every joint
+    trajectory_period: 0.02         # s between trajectory points
+    shortcut_attempts: 60
+    densify_gap: 0.05               # rad: longest edge before time parameterization
+    # Which checks are on (each overrides the problem's value).
+    checks:
+      orientation: true
+      safety_radius: true
+      self_collision: true
+      joint_limits: true
+      obstacles: true
+    # Per-planner defaults. The seed planners keep the seed's parameters (see seed_report.yaml).
+    planners:
+      rrt:
+        max_iterations: 300
+        goal_bias: 0.7
+        extend_fraction: 0.05
+        max_step: 0.01
+        projection: false
+      rrt_star:
+        max_iterations: 300
+        goal_bias: 0.7
+        extend_fraction: 0.05
+        max_step: 0.01
+        neighbourhood_radius: 0.03
+        projection: false
+      informed_rrt_star:
+        max_iterations: 300
+        goal_bias: 0.7
+        extend_fraction: 0.05
+        max_step: 0.01
+        neighbourhood_radius: 0.03
+        projection: false
+      rrt_connect:
+        max_iterations: 2000
+        max_step: 0.15
+        projection: true

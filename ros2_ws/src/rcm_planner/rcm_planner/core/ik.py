@@ -1,0 +1,72 @@
+"""Inverse kinematics for a needle-tip target under the RCM: the tip at the target while the tool
+axis passes through the port (3 + 2 equations in 7 joints), then every check."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import CheckReport, ValidityChecker
+from .projection import rcm_residual_jacobian
+from .robot import RobotData
+
+
+@dataclass(frozen=True)
+class TipIkResult:
+    q: np.ndarray | None
+    tip_error: float                 # m, of the best attempt
+    report: CheckReport | None       # checks of the best converged attempt (None if none converged)
+    reason: str = ""
+
+
+def _tip_residual_jacobian(data: RobotData, q: np.ndarray, target: np.ndarray, point: np.ndarray):
+    rcm, rcm_jacobian = rcm_residual_jacobian(data, q, point)   # also updates data at q
+    jacobian = data.flange_jacobian()
+    tip = data.tip_position()
+    lever = tip - data.flange_pose().translation
+    # v_tip = v_flange + w x lever = v_flange - [lever]x w
+    skew = np.array([[0.0, -lever[2], lever[1]], [lever[2], 0.0, -lever[0]], [-lever[1], lever[0], 0.0]])
+    tip_jacobian = jacobian[:3] - skew @ jacobian[3:]
+    return np.concatenate([tip - target, rcm]), np.vstack([tip_jacobian, rcm_jacobian])
+
+
+def solve_tip_ik(checker: ValidityChecker, target, seeds, rng: np.random.Generator, *,
+                 random_restarts: int = 30, tolerance: float = 1e-6, max_iterations: int = 50) -> TipIkResult:
+    """Damped least squares from each seed (then random restarts) until the tip is within `tolerance`
+    of the target with the axis through the port; the first such configuration that passes every
+    check wins. Seeds first: the closest solution to the current configuration is the natural one."""
+    robot, point = checker.robot, checker.constraint.point
+    target = np.asarray(target, dtype=float)
+    reach = float(np.linalg.norm(target - point))
+    if reach >= robot.tool_length:
+        return TipIkResult(None, reach, None, f"goal_tip is {reach:.3f} m from the port; the needle is only "
+                                               f"{robot.tool_length:.3f} m long")
+    data = RobotData(robot)
+    best_error, best_report = np.inf, None
+    candidates = [np.asarray(s, dtype=float) for s in seeds]
+    candidates += [rng.uniform(robot.lower, robot.upper) for _ in range(random_restarts)]
+    for q in candidates:
+        q = np.clip(q, robot.lower, robot.upper)
+        for _ in range(max_iterations):
+            residual, jacobian = _tip_residual_jacobian(data, q, target, point)
+            error = float(np.linalg.norm(residual))
+            if error <= tolerance:
+                break
+            step = -jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-6 * np.eye(5), residual)
+            largest = float(np.max(np.abs(step)))
+            if largest > 0.3:
+                step *= 0.3 / largest
+            q = np.clip(q + step, robot.lower, robot.upper)
+        best_error = min(best_error, error)
+        if error <= tolerance:
+            report = checker.check(q)
+            if report.ok:
+                return TipIkResult(q, error, report)
+            best_report = best_report or report
+    if best_report is not None:
+        return TipIkResult(None, best_error, best_report,
+                           f"every configuration with the tip at the target fails a check, e.g. "
+                           f"{best_report.message()}")
+    return TipIkResult(None, best_error, None,
+                       f"no configuration puts the tip at the target with the axis through the port "
+                       f"(closest: {best_error * 1e3:.1f} mm off)")

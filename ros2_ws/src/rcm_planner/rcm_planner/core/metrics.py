@@ -1,0 +1,63 @@
+"""The one place every user-visible figure of a plan is computed (service response, CLI, demo,
+benchmark all call `path_metrics`)."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .constraint import tool_geometry
+from .robot import RobotData
+
+# Resolution of the dense RCM-error evaluation: no point of the tool moves more than this between
+# two evaluated configurations (bounded by RobotModel.tool_motion_weights). The error is smooth
+# along an edge, so the sampled maximum misses the true one by far less than this spacing.
+DENSE_RESOLUTION = 1e-3  # m
+
+
+@dataclass(frozen=True)
+class PlanMetrics:
+    planning_time: float      # s
+    iterations: int
+    nodes: int
+    path_length: float        # rad, sum of joint-space L2 lengths of all edges
+    distance_to_goal: float   # rad, L2 of the last waypoint to the goal
+    max_rcm_error: float      # m, over the densely interpolated path
+    waypoints: int
+    time_to_first_solution: float = math.nan  # s (benchmarks)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def path_length(path: np.ndarray) -> float:
+    path = np.asarray(path, dtype=float)
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+
+
+def max_rcm_error(robot_data: RobotData, path: np.ndarray, point: np.ndarray,
+                  resolution: float = DENSE_RESOLUTION) -> float:
+    """Max distance of the port point from the tool segment along the piecewise-linear path."""
+    path = np.asarray(path, dtype=float)
+    weights = robot_data.robot.tool_motion_weights("segment")
+    worst = tool_geometry(*robot_data.tool(path[0]), point).rcm_distance
+    for q0, q1 in zip(path[:-1], path[1:]):
+        delta = q1 - q0
+        samples = max(1, math.ceil(float(weights @ np.abs(delta)) / resolution))
+        for s in np.arange(1, samples + 1) / samples:
+            worst = max(worst, tool_geometry(*robot_data.tool(q0 + s * delta), point).rcm_distance)
+    return worst
+
+
+def path_metrics(robot_data: RobotData, path, goal, point, *, planning_time: float, iterations: int,
+                 nodes: int, time_to_first_solution: float = math.nan) -> PlanMetrics:
+    path = np.asarray(path, dtype=float)
+    if len(path) == 0:
+        return PlanMetrics(planning_time, iterations, nodes, 0.0, math.nan, math.nan, 0,
+                           time_to_first_solution)
+    return PlanMetrics(planning_time=planning_time, iterations=iterations, nodes=nodes,
+                       path_length=path_length(path),
+                       distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
+                       max_rcm_error=max_rcm_error(robot_data, path, point), waypoints=len(path),
+                       time_to_first_solution=time_to_first_solution)

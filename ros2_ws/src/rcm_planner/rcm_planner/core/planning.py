@@ -1,0 +1,234 @@
+"""The planning service in plain Python: validate a request, search, post-process, time, measure.
+
+`RcmPlanner.plan` is what planner_node serves and what the CLI and benchmark call offline.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from enum import IntEnum
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .checks import CheckSettings, ValidityChecker
+from .constraint import ConstraintError, RcmConstraint
+from .ik import solve_tip_ik
+from .metrics import PlanMetrics, path_metrics
+from .planners import PLANNERS, ConstrainedSpace, PlanningTask, SearchResult
+from .postprocess import TimedTrajectory, densify, shortcut, time_parameterize
+from .problem import Problem, config_dir, load_problem
+from .robot import RobotModel
+
+
+class ErrorCode(IntEnum):
+    """Same numbers as rcm_msgs/srv/PlanPath's response constants."""
+    SUCCESS = 0
+    INVALID_REQUEST = 1
+    INVALID_START = 2
+    INVALID_GOAL = 3
+    UNKNOWN_PLANNER = 4
+    NO_SOLUTION = 5
+    NO_JOINT_STATE = 6
+    EXECUTION_FAILED = 7
+
+
+class PlanError(Exception):
+    def __init__(self, code: ErrorCode, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+# Requests beyond these are mistakes, not wishes.
+MAX_ITERATIONS = 1_000_000
+MAX_STEP = 1.0          # rad
+MAX_GOAL_TOLERANCE = 1.0  # rad
+MAX_TIME_LIMIT = 600.0  # s
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Node-level defaults (config/planner_node.yaml)."""
+    problem: str = "seed_strict"
+    default_planner: str = "rrt_connect"
+    time_limit: float = 5.0
+    velocity_scale: float = 0.5
+    acceleration_limit: float = 2.0
+    trajectory_period: float = 0.02
+    shortcut_attempts: int = 60
+    densify_gap: float = 0.05
+    checks: dict = field(default_factory=dict)
+    planners: dict = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "PlannerSettings":
+        path = Path(path) if path else config_dir() / "planner_node.yaml"
+        values = yaml.safe_load(path.read_text())["planner_node"]["ros__parameters"]
+        return cls.from_dict(values)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "PlannerSettings":
+        unknown = set(values) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown planner settings: {sorted(unknown)}")
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """Mirrors rcm_msgs/srv/PlanPath: zero / empty / None = default."""
+    planner: str = ""
+    start: np.ndarray | None = None
+    goal: np.ndarray | None = None
+    goal_tip: np.ndarray | None = None
+    constraint: RcmConstraint | None = None
+    max_iterations: int = 0
+    step_size: float = 0.0
+    goal_tolerance: float = 0.0
+    time_limit: float = 0.0
+    seed: int = 0
+
+
+@dataclass
+class PlanResult:
+    success: bool
+    code: ErrorCode
+    message: str
+    trajectory: TimedTrajectory | None = None
+    metrics: PlanMetrics | None = None
+    planner: str = ""
+    goal: np.ndarray | None = None
+    search: SearchResult | None = None
+    search_time: float = math.nan      # s, the search alone (what OMPL's solve() measures)
+
+
+def _configuration(values, name: str, code: ErrorCode, robot: RobotModel) -> np.ndarray:
+    q = np.asarray(values, dtype=float).reshape(-1)
+    if q.size != robot.nq:
+        raise PlanError(code, f"{name} must have {robot.nq} joint angles (rad), got {q.size}")
+    if not np.all(np.isfinite(q)):
+        raise PlanError(code, f"{name} must be finite, got {q.tolist()}")
+    return q
+
+
+def _limit_violation(robot: RobotModel, q: np.ndarray) -> str:
+    for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper):
+        if not low <= value <= high:
+            return (f"{name} = {value:.4f} rad ({math.degrees(value):.1f} deg) is outside "
+                    f"[{low:.4f}, {high:.4f}] rad")
+    return ""
+
+
+def _bounded(value: float, name: str, high: float, default: float) -> float:
+    value = float(value)
+    if value == 0.0:
+        return default
+    if not math.isfinite(value) or value < 0.0 or value > high:
+        raise PlanError(ErrorCode.INVALID_REQUEST, f"{name} must be in (0, {high:g}] (0 = default), got {value}")
+    return value
+
+
+class RcmPlanner:
+    """Holds the robot, the default problem and settings; serves plan requests. Thread-safe: each
+    request builds its own checker scratch data (the robot model is shared and immutable)."""
+
+    def __init__(self, settings: PlannerSettings | None = None, robot: RobotModel | None = None):
+        self.settings = settings or PlannerSettings.load()
+        self.robot = robot or RobotModel()
+        self.problem: Problem = load_problem(self.settings.problem)
+        self.checks = replace(self.problem.checks, **self.settings.checks)
+        if self.settings.default_planner not in PLANNERS:
+            raise ValueError(f"default_planner {self.settings.default_planner!r} is not one of {sorted(PLANNERS)}")
+        self._default_checker = self._checker(self.problem.constraint)
+
+    @property
+    def default_constraint(self) -> RcmConstraint:
+        return self.problem.constraint
+
+    def _checker(self, constraint: RcmConstraint) -> ValidityChecker:
+        return ValidityChecker(self.robot, constraint, self.checks, self.problem.obstacles)
+
+    def planner_settings(self, name: str) -> dict:
+        merged = dict(self.problem.planner_settings) if name != "rrt_connect" else {}
+        merged.update(self.settings.planners.get(name, {}))
+        return merged
+
+    def plan(self, request: PlanRequest) -> PlanResult:
+        started = time.perf_counter()
+        try:
+            return self._plan(request, started)
+        except PlanError as error:
+            return PlanResult(False, error.code, str(error), planner=request.planner)
+
+    def _plan(self, request: PlanRequest, started: float) -> PlanResult:
+        robot = self.robot
+        name = request.planner or self.settings.default_planner
+        if name not in PLANNERS:
+            raise PlanError(ErrorCode.UNKNOWN_PLANNER,
+                            f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
+        settings = self.planner_settings(name)
+        constraint = request.constraint or self.default_constraint
+        checker = self._default_checker if request.constraint is None else self._checker(constraint)
+        if request.start is None:
+            raise PlanError(ErrorCode.NO_JOINT_STATE, "no start given and no current joint state")
+        start = _configuration(request.start, "start", ErrorCode.INVALID_START, robot)
+        max_iterations = int(request.max_iterations) or int(settings.get("max_iterations", 300))
+        if max_iterations > MAX_ITERATIONS:
+            raise PlanError(ErrorCode.INVALID_REQUEST, f"max_iterations must be at most {MAX_ITERATIONS}, got {max_iterations}")
+        step = _bounded(request.step_size, "step_size", MAX_STEP, float(settings.get("max_step", 0.15)))
+        goal_tolerance = _bounded(request.goal_tolerance, "goal_tolerance", MAX_GOAL_TOLERANCE,
+                                  self.problem.goal_tolerance)
+        time_limit = _bounded(request.time_limit, "time_limit", MAX_TIME_LIMIT, self.settings.time_limit)
+
+        if self.checks.joint_limits and (violation := _limit_violation(robot, start)):
+            raise PlanError(ErrorCode.INVALID_START, f"start: {violation}")
+        report = checker.check(start)
+        if not report.ok:
+            raise PlanError(ErrorCode.INVALID_START, f"start violates {report.message()}")
+        goal = self._goal(request, checker, start, request.seed)
+
+        space = ConstrainedSpace(checker, projection=bool(settings.get("projection", name == "rrt_connect")))
+        task = PlanningTask(start=start, goal=goal, goal_tolerance=goal_tolerance, max_iterations=max_iterations,
+                            time_limit=time_limit, step_size=step, seed=request.seed)
+        planner = PLANNERS[name](space, task, settings)
+        search = planner.solve()
+        search_time = time.perf_counter() - started
+        if not search.solved:
+            reason = "time_limit" if search.stopped_by == "time_limit" else "max_iterations"
+            limit = f"{time_limit:g} s" if reason == "time_limit" else f"{max_iterations} iterations"
+            raise PlanError(ErrorCode.NO_SOLUTION,
+                            f"{name} found no path within {reason} ({limit}); closest approach to the "
+                            f"goal {search.best_distance:.4g} rad (goal_tolerance {goal_tolerance:g} rad)")
+        path = shortcut(space, search.path, planner.rng, attempts=self.settings.shortcut_attempts, step=step)
+        path = densify(space, path, self.settings.densify_gap)
+        trajectory = time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
+                                       np.full(robot.nq, self.settings.acceleration_limit),
+                                       self.settings.trajectory_period)
+        metrics = path_metrics(robot.create_data(), trajectory.positions, goal, constraint.point,
+                               planning_time=time.perf_counter() - started, iterations=search.iterations,
+                               nodes=search.nodes, time_to_first_solution=search.time_to_first_solution)
+        message = (f"{name}: {len(trajectory.times)} points over {trajectory.duration:.2f} s, path "
+                   f"{metrics.path_length:.3f} rad, max RCM error {metrics.max_rcm_error * 1e3:.3f} mm")
+        return PlanResult(True, ErrorCode.SUCCESS, message, trajectory, metrics, name, goal, search, search_time)
+
+    def _goal(self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray, seed: int) -> np.ndarray:
+        robot = self.robot
+        if request.goal is not None and len(request.goal) > 0:
+            goal = _configuration(request.goal, "goal", ErrorCode.INVALID_GOAL, robot)
+            if self.checks.joint_limits and (violation := _limit_violation(robot, goal)):
+                raise PlanError(ErrorCode.INVALID_GOAL, f"goal: {violation}")
+            report = checker.check(goal)
+            if not report.ok:
+                raise PlanError(ErrorCode.INVALID_GOAL, f"goal violates {report.message()}")
+            return goal
+        if request.goal_tip is None:
+            raise PlanError(ErrorCode.INVALID_GOAL, "give a goal (7 joint angles) or a goal_tip")
+        tip = np.asarray(request.goal_tip, dtype=float).reshape(-1)
+        if tip.shape != (3,) or not np.all(np.isfinite(tip)):
+            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip must be 3 finite coordinates (m), got {tip.tolist()}")
+        result = solve_tip_ik(checker, tip, [start], np.random.default_rng(seed if seed else None))
+        if result.q is None:
+            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip {np.round(tip, 4).tolist()} m: {result.reason}")
+        return result.q
