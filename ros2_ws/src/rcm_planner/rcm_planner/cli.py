@@ -2,6 +2,7 @@
 
   rcm demo                 the main job (for now: the kinematics and checks self-test)
   rcm check [--problem P] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
+  rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
 """
 from __future__ import annotations
 
@@ -72,6 +73,47 @@ def check_configuration(args) -> int:
     return 0 if report.ok else 1
 
 
+def _print_plan(response) -> None:
+    metrics = response.metrics
+    print(f"{'success' if response.success else 'FAILED'} (error_code {response.error_code}): {response.message}")
+    if response.success:
+        print(f"  planning time   {metrics.planning_time * 1e3:10.1f} ms")
+        print(f"  iterations      {metrics.iterations:10d}")
+        print(f"  nodes           {metrics.nodes:10d}")
+        print(f"  path length     {metrics.path_length:10.4f} rad")
+        print(f"  distance to goal{metrics.distance_to_goal:10.2e} rad")
+        print(f"  max RCM error   {metrics.max_rcm_error * 1e3:10.4f} mm")
+        print(f"  waypoints       {metrics.waypoints:10d}")
+        last = response.trajectory.points[-1].time_from_start
+        print(f"  duration        {last.sec + last.nanosec * 1e-9:10.2f} s")
+
+
+def plan_command(args) -> int:
+    import rclpy
+    from .client import RcmPlannerClient
+    goal = args.goal if args.goal is not None else (np.radians(args.goal_deg).tolist() if args.goal_deg else None)
+    start = args.start if args.start is not None else (np.radians(args.start_deg).tolist() if args.start_deg else None)
+    rclpy.init()
+    client = RcmPlannerClient("rcm_plan_cli")
+    try:
+        if not client.wait_for_server(args.wait):
+            print(f"rcm plan: error: /rcm_planner/plan is not available after {args.wait:g} s "
+                  "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)", file=sys.stderr)
+            return 3
+        response = client.plan(goal=goal, goal_tip=args.goal_tip, start=start, planner=args.planner,
+                               seed=args.seed, execute=args.execute, time_limit=args.time_limit,
+                               max_iterations=args.max_iterations, step_size=args.step_size,
+                               goal_tolerance=args.goal_tolerance)
+        _print_plan(response)
+        return 0 if response.success else 1
+    except TimeoutError as error:
+        print(f"rcm plan: error: {error}", file=sys.stderr)
+        return 3
+    finally:
+        client.destroy()
+        rclpy.shutdown()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rcm", description="RCM-constrained planning for the KUKA iiwa")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -81,10 +123,28 @@ def main(argv: list[str] | None = None) -> int:
     where = check.add_mutually_exclusive_group()
     where.add_argument("--q", type=float, nargs=7, metavar="RAD", help="joint angles [rad]")
     where.add_argument("--deg", type=float, nargs=7, metavar="DEG", help="joint angles [deg]")
+    plan = commands.add_parser("plan", help="plan (and optionally execute) with the running planner_node")
+    goal = plan.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--goal", type=float, nargs=7, metavar="RAD", help="goal joint angles [rad]")
+    goal.add_argument("--goal-deg", type=float, nargs=7, metavar="DEG", help="goal joint angles [deg]")
+    goal.add_argument("--goal-tip", type=float, nargs=3, metavar="M", help="needle-tip target [m], base frame")
+    begin = plan.add_mutually_exclusive_group()
+    begin.add_argument("--start", type=float, nargs=7, metavar="RAD", help="start [rad] (default: /joint_states)")
+    begin.add_argument("--start-deg", type=float, nargs=7, metavar="DEG", help="start [deg]")
+    plan.add_argument("--planner", default="", help="rrt, rrt_star, informed_rrt_star, rrt_connect (default)")
+    plan.add_argument("--seed", type=int, default=0, help="random seed (0 = nondeterministic)")
+    plan.add_argument("--time-limit", type=float, default=0.0, help="s (0 = node default)")
+    plan.add_argument("--max-iterations", type=int, default=0, help="0 = planner default")
+    plan.add_argument("--step-size", type=float, default=0.0, help="rad (0 = planner default)")
+    plan.add_argument("--goal-tolerance", type=float, default=0.0, help="rad (0 = problem default)")
+    plan.add_argument("--execute", action="store_true", help="execute on the simulator")
+    plan.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
     args = parser.parse_args(argv)
     try:
         if args.command == "demo":
             return self_test()
+        if args.command == "plan":
+            return plan_command(args)
         return check_configuration(args)
     except (ValueError, FileNotFoundError) as error:
         print(f"rcm {args.command}: error: {error}", file=sys.stderr)

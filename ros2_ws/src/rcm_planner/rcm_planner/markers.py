@@ -1,0 +1,65 @@
+"""The planner's RViz/Foxglove markers (visualization_msgs/MarkerArray in frame `world`)."""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .core import RcmConstraint
+
+FRAME = "world"
+NAMESPACE = "rcm_planner"
+ARROW_LENGTH = 0.1  # m, drawn length of the port normal
+
+
+def _point(values) -> Point:
+    return Point(x=float(values[0]), y=float(values[1]), z=float(values[2]))
+
+
+def _marker(marker_id: int, kind: int, colour, stamp, **fields) -> Marker:
+    marker = Marker(id=marker_id, type=kind, action=Marker.ADD, ns=NAMESPACE,
+                    color=ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3]), **fields)
+    marker.header.frame_id = FRAME
+    marker.header.stamp = stamp
+    marker.pose.orientation.w = 1.0
+    return marker
+
+
+def _sphere(marker_id, centre, diameter, colour, stamp) -> Marker:
+    marker = _marker(marker_id, Marker.SPHERE, colour, stamp,
+                     scale=Vector3(x=float(diameter), y=float(diameter), z=float(diameter)))
+    marker.pose.position = _point(centre)
+    return marker
+
+
+def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None) -> MarkerArray:
+    """RCM sphere (diameter 2 x tolerance), safety sphere, port normal, start/goal tip spheres and
+    the planned tip path. Markers without data are deleted, so a new plan replaces the old one."""
+    markers = [_sphere(0, constraint.point, 2 * constraint.tolerance, (1.0, 0.2, 0.2, 0.9), stamp)]
+    optional = {}
+    if constraint.safety_radius > 0:
+        optional[1] = _sphere(1, constraint.point, 2 * constraint.safety_radius, (0.2, 0.6, 1.0, 0.15), stamp)
+    if constraint.has_orientation:
+        arrow = _marker(2, Marker.ARROW, (1.0, 0.8, 0.0, 1.0), stamp,
+                        scale=Vector3(x=0.005, y=0.01, z=0.02))
+        arrow.points = [_point(constraint.point),
+                        _point(constraint.point + ARROW_LENGTH * constraint.outward_normal)]
+        optional[2] = arrow
+    if start_tip is not None:
+        optional[3] = _sphere(3, start_tip, 0.015, (0.2, 0.9, 0.2, 0.9), stamp)
+    if goal_tip is not None:
+        optional[4] = _sphere(4, goal_tip, 0.015, (0.9, 0.2, 0.9, 0.9), stamp)
+    if tip_path is not None and len(tip_path) > 1:
+        line = _marker(5, Marker.LINE_STRIP, (1.0, 1.0, 1.0, 1.0), stamp, scale=Vector3(x=0.002))
+        line.points = [_point(p) for p in np.asarray(tip_path)]
+        optional[5] = line
+    for marker_id in range(1, 6):
+        if marker_id in optional:
+            markers.append(optional[marker_id])
+        else:
+            gone = Marker(id=marker_id, ns=NAMESPACE, action=Marker.DELETE)
+            gone.header.frame_id = FRAME
+            gone.header.stamp = stamp
+            markers.append(gone)
+    return MarkerArray(markers=markers)
