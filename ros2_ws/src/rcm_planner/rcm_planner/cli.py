@@ -3,6 +3,7 @@
   rcm demo                 the main job (for now: the kinematics and checks self-test)
   rcm check [--problem P] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
   rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
+  rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
 """
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import argparse
 import sys
 
 import numpy as np
+
+from . import bench
 
 
 def _print_report(title: str, report) -> None:
@@ -117,13 +120,16 @@ def plan_command(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rcm", description="RCM-constrained planning for the KUKA iiwa")
     commands = parser.add_subparsers(dest="command", required=True)
-    commands.add_parser("demo", help="run the main job (for now: kinematics and checks self-test)")
+    commands.add_parser("demo", help="run the main job (for now: kinematics and checks self-test)"
+                        ).set_defaults(handler=lambda args: self_test())
     check = commands.add_parser("check", help="run every check on one configuration")
+    check.set_defaults(handler=check_configuration)
     check.add_argument("--problem", default="seed_strict", help="problem name or YAML path")
     where = check.add_mutually_exclusive_group()
     where.add_argument("--q", type=float, nargs=7, metavar="RAD", help="joint angles [rad]")
     where.add_argument("--deg", type=float, nargs=7, metavar="DEG", help="joint angles [deg]")
     plan = commands.add_parser("plan", help="plan (and optionally execute) with the running planner_node")
+    plan.set_defaults(handler=plan_command)
     goal = plan.add_mutually_exclusive_group(required=True)
     goal.add_argument("--goal", type=float, nargs=7, metavar="RAD", help="goal joint angles [rad]")
     goal.add_argument("--goal-deg", type=float, nargs=7, metavar="DEG", help="goal joint angles [deg]")
@@ -139,13 +145,10 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--goal-tolerance", type=float, default=0.0, help="rad (0 = problem default)")
     plan.add_argument("--execute", action="store_true", help="execute on the simulator")
     plan.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
+    bench.add_command(commands)
     args = parser.parse_args(argv)
     try:
-        if args.command == "demo":
-            return self_test()
-        if args.command == "plan":
-            return plan_command(args)
-        return check_configuration(args)
+        return args.handler(args)
     except (ValueError, FileNotFoundError) as error:
         print(f"rcm {args.command}: error: {error}", file=sys.stderr)
         return 2

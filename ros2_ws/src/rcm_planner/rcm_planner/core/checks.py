@@ -21,6 +21,7 @@ from .obstacles import Obstacle
 from .robot import RobotModel
 
 EDGE_MODES = ("dense", "nodes_only")
+MEASURE_CACHE_SIZE = 4096   # configurations per thread
 
 
 @dataclass(frozen=True)
@@ -189,13 +190,24 @@ class ValidityChecker:
             local.data = self.robot.model.createData()
             local.geom_data = pin.GeometryData(self._geom)
             local.distance_results = list(local.geom_data.distanceResults)  # wrapped once
+            local.cache = {}
         return local
 
     # -- evaluation -----------------------------------------------------------------------------
     def _measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values and margins of every scalar check row, then of every collision pair."""
-        robot, c = self.robot, self.constraint
+        """Values and margins of every scalar check row, then of every collision pair. Tree nodes
+        are edge ends many times over (RRT* rewiring), so recent results are kept."""
         local = self._scratch()
+        key = q.tobytes()
+        cached = local.cache.get(key)
+        if cached is None:
+            if len(local.cache) >= MEASURE_CACHE_SIZE:
+                local.cache.clear()
+            cached = local.cache[key] = self._evaluate(q, local)
+        return cached
+
+    def _evaluate(self, q: np.ndarray, local) -> tuple[np.ndarray, np.ndarray]:
+        robot, c = self.robot, self.constraint
         data = local.data
         pin.forwardKinematics(robot.model, data, q)
         base = pin.updateFramePlacement(robot.model, data, robot.flange_frame).translation
@@ -280,8 +292,9 @@ class ValidityChecker:
             bad = q0 if np.any(self._limits_margin(q0) < 0) else q1
             return EdgeReport(False, 0, 0.0, self.check(bad), "joint limits")
         delta = q1 - q0
-        rates = self._all_weights @ np.abs(delta)   # bound on |d check| per unit of edge fraction
-        moving = rates > 0.0
+        # Bound on |d check| per unit of edge fraction; checks the edge cannot change get a rate of
+        # ~0, hence a huge radius.
+        rates = np.maximum(self._all_weights @ np.abs(delta), 1e-300)
         samples = 0
 
         def radius_at(s: float) -> float:
@@ -289,9 +302,7 @@ class ValidityChecker:
             nonlocal samples
             samples += 1
             margins = self._measure(q0 + s * delta)[1]
-            if np.any(margins < 0.0):
-                return -1.0
-            return float(np.min(margins[moving] / rates[moving])) if np.any(moving) else math.inf
+            return -1.0 if margins.min() < 0.0 else float((margins / rates).min())
 
         # Balls around samples must chain from 0 to 1. Each new sample is placed one expected radius
         # past the covered part, so that its own ball reaches back; if it does not, a sample at
@@ -302,7 +313,7 @@ class ValidityChecker:
         covered = radius
         while covered < 1.0:
             if radius < self.min_edge_step:
-                return self._explain_stall(q0, delta, rates, moving, covered, samples)
+                return self._explain_stall(q0, delta, covered, samples)
             ahead = min(1.0, covered + 0.9 * radius)
             ahead_radius = radius_at(ahead)
             if ahead_radius >= 0.0 and ahead - ahead_radius <= covered:
@@ -315,20 +326,17 @@ class ValidityChecker:
             covered += radius
         return EdgeReport(True, samples, 1.0)
 
-    def _explain_stall(self, q0, delta, rates, moving, s, samples) -> EdgeReport:
-        """Certified steps shrank below min_edge_step: a check nears its limit. Scan on at that step
-        to report the violation if there is one; if the margins recover instead, the edge still
+    def _explain_stall(self, q0, delta, stalled_at, samples) -> EdgeReport:
+        """Certified steps shrank below min_edge_step: a check nears its limit. Probe a little way
+        on, at doubling distances, to report the violation if there is one; otherwise the edge
         grazes a limit closer than can be certified, and is rejected as such."""
-        stalled_at = s
-        while s < 1.0:
-            s = min(1.0, s + self.min_edge_step)
-            q = q0 + s * delta
-            margins = self._measure(q)[1]
+        gap = self.min_edge_step
+        while stalled_at + gap <= 1.0:
+            q = q0 + (stalled_at + gap) * delta
             samples += 1
-            if np.any(margins < 0.0):
-                return EdgeReport(False, samples, s, self.check(q), "check failed on the edge")
-            if np.min(margins[moving] / rates[moving]) >= self.min_edge_step:
-                break
+            if self._measure(q)[1].min() < 0.0:
+                return EdgeReport(False, samples, stalled_at + gap, self.check(q), "check failed on the edge")
+            gap *= 2.0
         return EdgeReport(False, samples, stalled_at, self.check(q0 + stalled_at * delta),
                           f"edge not certified: near {stalled_at:.1%} of its length it runs closer to a "
                           "check's limit than the certified resolution")
