@@ -52,6 +52,13 @@ missing_packages() {
   # Debian splits ensurepip (needed by `python -m venv`) into python3-venv.
   if ((need_venv)); then "$PY" -c 'import ensurepip, venv' 2>/dev/null || echo python3-venv; fi
   if [[ $MODE == system ]]; then command -v colcon >/dev/null || echo python3-colcon-common-extensions; fi
+  # Headless MuJoCo rendering (the demo's pictures) goes through EGL with Mesa's software driver.
+  if command -v ldconfig >/dev/null; then
+    # grep without -q reads everything: no SIGPIPE for ldconfig under pipefail
+    ldconfig -p | grep -F 'libEGL.so.1 ' >/dev/null || echo libegl1
+    ldconfig -p | grep -F 'libEGL_mesa.so.0 ' >/dev/null || echo libegl-mesa0
+    compgen -G '/usr/lib/*/dri/swrast_dri.so' >/dev/null || echo libgl1-mesa-dri
+  fi
 }
 mapfile -t missing < <(missing_packages)
 if ((${#missing[@]})); then

@@ -22,6 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         *tree('models', 'share/' + package_name + '/models'),
+        *tree('config', 'share/' + package_name + '/config'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -17,9 +17,16 @@ TIP_SITE = "needle_tip"
 
 # Position-servo stiffness [Nm/rad] per joint, and joint damping / reflected rotor inertia: the iiwa's
 # harmonic drives make the armature large, which is what keeps a stiff servo stable at 1 kHz.
-DEFAULT_KP = (3000.0, 3000.0, 1500.0, 1500.0, 800.0, 300.0, 300.0)
+# With velocity fed forward (sim_node) the tracking error is about inertia * acceleration / kp: these
+# gains keep it at 1-2 mrad at the planner's 2 rad/s^2; stiffer servos overshoot more after large
+# set-point steps, which saturate the URDF torque limits.
+DEFAULT_KP = (6000.0, 6000.0, 3000.0, 3000.0, 1600.0, 600.0, 600.0)
 ARMATURE = (0.4, 0.4, 0.3, 0.3, 0.2, 0.1, 0.1)
 DAMPING = (1.0, 1.0, 0.8, 0.8, 0.5, 0.2, 0.2)
+# Upper bounds of the inertia [kg m^2] each servo drives (this model's mass-matrix diagonal, armature
+# included, over the joint ranges; tests/test_sim_node.py checks them). kv damps that inertia
+# critically, so no posture rings; lighter postures are overdamped, which only slows settling.
+MAX_INERTIA = (4.3, 4.3, 1.1, 1.1, 0.23, 0.13, 0.11)
 
 
 def build_spec(path: str | os.PathLike | None = None, timestep: float = 0.001,
@@ -28,6 +35,9 @@ def build_spec(path: str | os.PathLike | None = None, timestep: float = 0.001,
     spec.compiler.fusestatic = False   # keep the flange and needle_tip frames as bodies
     spec.compiler.discardvisual = False  # geoms without contacts (below) are still drawn
     spec.option.timestep = timestep
+    # Integrates the servos' velocity gain implicitly: stable for the stiff, heavily damped servo at
+    # every inertia.
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     for geom in spec.geoms:
         if geom.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
             geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
@@ -43,7 +53,7 @@ def build_spec(path: str | os.PathLike | None = None, timestep: float = 0.001,
         joint.armature = ARMATURE[index]
         joint.damping = [DAMPING[index], 0.0, 0.0]   # linear term only
         actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        actuator.set_to_position(kp=kp[index], kv=2.0 * np.sqrt(kp[index] * ARMATURE[index]))
+        actuator.set_to_position(kp=kp[index], kv=2.0 * np.sqrt(kp[index] * MAX_INERTIA[index]))
         actuator.ctrlrange = joint.range
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     return spec

@@ -1,6 +1,8 @@
 """The `rcm` command.
 
-  rcm demo                 the main job (for now: the kinematics and checks self-test)
+  rcm demo                 the main job: plan, execute in MuJoCo, record, report (out/demo/)
+  rcm bringup              simulator + planner + recorder as processes; Ctrl-C stops all
+  rcm selftest             kinematics cross-check and every check on the seed problems
   rcm check [--problem P] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
   rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
   rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
@@ -12,7 +14,7 @@ import sys
 
 import numpy as np
 
-from . import bench
+from . import bench, bringup, demo
 
 
 def _print_report(title: str, report) -> None:
@@ -56,8 +58,7 @@ def self_test() -> int:
         if edge.failure is not None and not edge.failure.ok:
             verdict += f" ({edge.failure.message()})"
         print(f" straight joint-space line start -> goal ({edge.samples} samples): {verdict}")
-    print("\nself-test " + ("FAILED" if failed else "passed") +
-          ". The full demo (plan, execute in MuJoCo, record) comes with the planner and simulator.")
+    print("\nself-test " + ("FAILED" if failed else "passed"))
     return 1 if failed else 0
 
 
@@ -120,7 +121,9 @@ def plan_command(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="rcm", description="RCM-constrained planning for the KUKA iiwa")
     commands = parser.add_subparsers(dest="command", required=True)
-    commands.add_parser("demo", help="run the main job (for now: kinematics and checks self-test)"
+    demo.add_command(commands)
+    bringup.add_command(commands)
+    commands.add_parser("selftest", help="kinematics cross-check and every check on the seed problems"
                         ).set_defaults(handler=lambda args: self_test())
     check = commands.add_parser("check", help="run every check on one configuration")
     check.set_defaults(handler=check_configuration)

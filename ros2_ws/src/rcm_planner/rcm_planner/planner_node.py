@@ -36,7 +36,7 @@ from .markers import plan_markers
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
 EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
-TERMINAL_STATES = {"succeeded", "rejected", "preempted", "aborted"}
+TERMINAL_STATES = {"succeeded", "rejected", "preempted"}
 
 
 def _flatten(prefix: str, values: dict) -> dict:
@@ -203,16 +203,30 @@ class PlannerNode(Node):
         deadline = time.monotonic() + timeout
         with self._status:
             while True:
-                final = next((status for number, status in self._statuses
-                              if number > sent_after and status.get("state") in TERMINAL_STATES), None)
-                if final is not None:
-                    if final["state"] == "succeeded":
-                        return True, "executed"
-                    return False, f"execution {final['state']}: {final.get('reason', '')}".rstrip(": ")
+                outcome = self._execution_outcome(sent_after)
+                if outcome is not None:
+                    return outcome
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False, f"execution failed: no result from the simulator within {timeout:.0f} s"
                 self._status.wait(remaining)
+
+    def _execution_outcome(self, sent_after: int) -> tuple[bool, str] | None:
+        """From the statuses received since sending (iiwa_sim numbers goals): ours is the first goal
+        id that appears; it ends with its own final state, or when a later goal appears."""
+        ours = None
+        for number, status in self._statuses:
+            if number <= sent_after or "id" not in status:
+                continue
+            if ours is None:
+                ours = status["id"]
+            if status["id"] != ours:
+                return False, "execution preempted by a newer trajectory"
+            if status.get("state") == "succeeded":
+                return True, "executed"
+            if status.get("state") in TERMINAL_STATES:
+                return False, f"execution {status['state']}: {status.get('reason', '')}".rstrip(": ")
+        return None
 
 
 def main(args=None) -> None:

@@ -1,0 +1,186 @@
+"""`rcm bringup`: start the simulator, planner and recorder as processes (the venv has no
+`ros2 launch`; launch/bringup.launch.py does the same on a full ROS 2 install).
+
+Each node's output is shown with a prefix. Ctrl-C or SIGTERM stops all of them (SIGINT, then
+SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason is printed.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+STOP_GRACE = 5.0  # s per signal before escalating
+
+
+def executable(package: str, name: str) -> Path:
+    """Where `ros2 run PACKAGE NAME` finds it: <prefix>/lib/<package>/<name>."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        path = Path(get_package_prefix(package)) / "lib" / package / name
+    except (PackageNotFoundError, OSError) as error:
+        raise FileNotFoundError(f"package {package} not found ({error}): run `make setup` and "
+                                "`source scripts/env.sh`") from error
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist: run `make setup`")
+    return path
+
+
+def _describe_exit(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with code {code}"
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    command: list[str]
+    process: subprocess.Popen | None = None
+    reader: threading.Thread | None = None
+    stopping: bool = field(default=False)
+
+
+class Bringup:
+    """Start nodes, relay their output with a prefix, stop them all together."""
+
+    def __init__(self, log=None, echo: bool = True):
+        self.nodes: list[NodeProcess] = []
+        self._log = log            # optional file: every line of every node goes there too
+        self._echo = echo
+        self._print_lock = threading.Lock()
+        self.failure: str = ""
+
+    def start(self, name: str, command: list[str], env: dict | None = None) -> NodeProcess:
+        node = NodeProcess(name, [str(c) for c in command])
+        node.process = subprocess.Popen(node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL, start_new_session=True, text=True,
+                                        bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
+        node.reader = threading.Thread(target=self._relay, args=(node,), daemon=True)
+        node.reader.start()
+        self.nodes.append(node)
+        return node
+
+    def _relay(self, node: NodeProcess) -> None:
+        width = max(len(n.name) for n in self.nodes + [node])
+        for line in node.process.stdout:
+            text = f"[{node.name:<{width}}] {line.rstrip()}"
+            with self._print_lock:
+                if self._echo:
+                    print(text, flush=True)
+                if self._log is not None:
+                    self._log.write(text + "\n")
+                    self._log.flush()
+
+    def dead(self) -> NodeProcess | None:
+        """The first node that has exited on its own, if any."""
+        return next((n for n in self.nodes if not n.stopping and n.process.poll() is not None), None)
+
+    def check_alive(self) -> None:
+        node = self.dead()
+        if node is not None:
+            raise RuntimeError(f"{node.name} {_describe_exit(node.process.returncode)}")
+
+    def watch(self) -> int:
+        """Block until Ctrl-C / SIGTERM (exit 0) or until a node dies (exit 1)."""
+        stop = threading.Event()
+        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        try:
+            while not stop.is_set():
+                node = self.dead()
+                if node is not None:
+                    self.failure = f"{node.name} {_describe_exit(node.process.returncode)}"
+                    self._say(f"{self.failure}; stopping the others")
+                    return 1
+                stop.wait(0.2)
+            return 0
+        except KeyboardInterrupt:
+            return 0
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+    def _say(self, text: str) -> None:
+        with self._print_lock:
+            print(f"[bringup] {text}", flush=True)
+
+    def stop(self) -> None:
+        for node in self.nodes:
+            node.stopping = True
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            running = [n for n in self.nodes if n.process.poll() is None]
+            if not running:
+                break
+            for node in running:
+                try:
+                    os.killpg(node.process.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + STOP_GRACE
+            for node in running:
+                try:
+                    node.process.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    self._say(f"{node.name} did not stop on {sig.name}")
+        for node in self.nodes:
+            if node.reader is not None:
+                node.reader.join(timeout=1.0)
+
+    def __enter__(self) -> "Bringup":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def standard_nodes(real_time_factor: float = 1.0, record: bool = True, bag_dir: str | None = None,
+                   sim_params: dict | None = None) -> list[tuple[str, list[str]]]:
+    """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args."""
+    params = {"real_time_factor": real_time_factor, **(sim_params or {})}
+    sim_args = [arg for key, value in params.items() for arg in ("-p", f"{key}:={_param(value)}")]
+    nodes = [("sim", [executable("iiwa_sim", "sim_node"), "--ros-args", *sim_args]),
+             ("planner", [executable("rcm_planner", "planner_node")])]
+    if record:
+        recorder = [executable("rcm_planner", "recorder_node")]
+        if bag_dir:
+            recorder += ["--ros-args", "-p", f"output_dir:={bag_dir}"]
+        nodes.append(("recorder", recorder))
+    return nodes
+
+
+def _param(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_param(v) for v in value) + "]"
+    return str(value)
+
+
+def main(args) -> int:
+    try:
+        nodes = standard_nodes(args.real_time_factor, record=not args.no_recorder, bag_dir=args.bag_dir)
+    except FileNotFoundError as error:
+        print(f"rcm bringup: error: {error}", file=sys.stderr)
+        return 2
+    with Bringup() as bringup:
+        for name, command in nodes:
+            bringup.start(name, command)
+        bringup._say("running " + ", ".join(name for name, _ in nodes) + " (Ctrl-C stops all)")
+        code = bringup.watch()
+        bringup._say("stopping")
+    return code
+
+
+def add_command(subparsers) -> None:
+    bringup = subparsers.add_parser("bringup", help="start simulator, planner and recorder; Ctrl-C stops all")
+    bringup.add_argument("--real-time-factor", type=float, default=1.0, help="simulator speed (0 = as fast as possible)")
+    bringup.add_argument("--no-recorder", action="store_true", help="do not record a bag")
+    bringup.add_argument("--bag-dir", help="recorder output directory (default out/bags/<timestamp>)")
+    bringup.set_defaults(handler=main)
