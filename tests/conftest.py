@@ -24,8 +24,9 @@ class Processes:
 
     def start(self, name: str, command: list[str], **kwargs) -> subprocess.Popen:
         log = self.log_dir / f"{name}.log"
-        process = subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True, **kwargs)
+        with log.open("w") as output:   # the child keeps its own copy of the descriptor
+            process = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT,
+                                       stdin=subprocess.DEVNULL, start_new_session=True, **kwargs)
         self.running.append((process, log))
         return process
 

@@ -6,6 +6,7 @@
   rcm check [--problem P] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
   rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
   rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
+  rcm replay BAG / rcm inspect BAG / rcm bag repair PATH   recorded MCAP bags
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import sys
 import numpy as np
 
 from . import bench, bringup, demo
+from .bag.cli import add_bag_commands
 
 
 def _print_report(title: str, report) -> None:
@@ -149,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--execute", action="store_true", help="execute on the simulator")
     plan.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
     bench.add_command(commands)
+    add_bag_commands(commands)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)

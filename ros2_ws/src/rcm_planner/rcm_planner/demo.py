@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 import threading
 import time
@@ -175,6 +176,8 @@ def plot_rcm_error(rows: list[dict], tolerance: float, path: Path) -> None:
 
 def main(args) -> int:
     out = Path(args.out)
+    if (out / "bag").exists():   # the recorder never overwrites a bag: this run's replaces the last
+        shutil.rmtree(out / "bag")
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

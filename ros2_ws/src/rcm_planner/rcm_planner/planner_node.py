@@ -35,6 +35,7 @@ from .markers import plan_markers
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
+JOINT_STATE_WAIT = 2.0        # s to wait for one when a request needs it (e.g. just after bring-up)
 EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
 TERMINAL_STATES = {"succeeded", "rejected", "preempted"}
 
@@ -73,7 +74,7 @@ class PlannerNode(Node):
         self._robot_data = self.robot.create_data()
         self._active_constraint = self.planner.default_constraint
 
-        self._state_lock = threading.Lock()
+        self._state_lock = threading.Condition()
         self._joint_state: tuple[float, np.ndarray] | None = None   # (receive time, positions)
         self._status = threading.Condition()
         self._statuses: list[tuple[int, dict]] = []   # (sequence number, status), the last few
@@ -105,6 +106,7 @@ class PlannerNode(Node):
         with self._state_lock:
             self._joint_state = (time.monotonic(), q)
             constraint = self._active_constraint
+            self._state_lock.notify_all()
         base, tip = self._robot_data.tool(q)
         self._rcm_error_pub.publish(Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance))
 
@@ -121,9 +123,12 @@ class PlannerNode(Node):
 
     def _current_start(self) -> tuple[np.ndarray | None, str]:
         with self._state_lock:
+            self._state_lock.wait_for(lambda: self._joint_state is not None and
+                                      time.monotonic() - self._joint_state[0] <= JOINT_STATE_MAX_AGE,
+                                      timeout=JOINT_STATE_WAIT)
             state = self._joint_state
         if state is None:
-            return None, "no /joint_states received yet (is the simulator running?)"
+            return None, f"no /joint_states received within {JOINT_STATE_WAIT:g} s (is the simulator running?)"
         age = time.monotonic() - state[0]
         if age > JOINT_STATE_MAX_AGE:
             return None, f"the last /joint_states is {age:.1f} s old (is the simulator running?)"

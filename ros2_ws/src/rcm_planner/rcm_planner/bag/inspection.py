@@ -1,0 +1,132 @@
+"""`rcm inspect`: what a bag holds and, for a recorded execution, how well the robot kept the RCM
+and followed the commanded trajectory."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime, timezone
+
+import numpy as np
+
+from .reader import BagReader
+
+JOINT_STATES, JOINT_STATE_TYPE = "/joint_states", "sensor_msgs/msg/JointState"
+TRAJECTORY, TRAJECTORY_TYPE = "/iiwa/joint_trajectory", "trajectory_msgs/msg/JointTrajectory"
+
+
+@dataclass
+class Execution:
+    """The joint states recorded while trajectories were executing (all of them if the bag has no
+    trajectory), their RCM error [m] and, against the trajectories, their tracking error [rad]
+    (max and mean over all joints and samples)."""
+    trajectories: int
+    samples: int
+    rcm_max: float
+    rcm_mean: float
+    tracking_max: float | None = None
+    tracking_mean: float | None = None
+    worst_joint: str = ""
+
+
+def _ordered(names, values, joint_names) -> np.ndarray | None:
+    """`values` (named by `names`) in the order of `joint_names`; None if one is missing."""
+    index = {name: i for i, name in enumerate(names)}
+    if len(values) != len(names) or any(name not in index for name in joint_names):
+        return None
+    return np.array([values[index[name]] for name in joint_names], dtype=float)
+
+
+def _joint_states(reader: BagReader, joint_names) -> tuple[np.ndarray, np.ndarray]:
+    """Receive times [s from the bag's start] and positions of the complete joint states."""
+    times, positions = [], []
+    for _, log_time, message in reader.decoded([JOINT_STATES]):
+        q = _ordered(message.name, message.position, joint_names)
+        if q is not None:
+            times.append((log_time - reader.start) * 1e-9)
+            positions.append(q)
+    return np.array(times), np.array(positions).reshape(-1, len(joint_names))
+
+
+def _trajectories(reader: BagReader, joint_names) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per trajectory: its point times [s from the bag's start] (the trajectory's receive time
+    plus time_from_start) and positions."""
+    result = []
+    for _, log_time, message in reader.decoded([TRAJECTORY]):
+        received = (log_time - reader.start) * 1e-9
+        points = [(received + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
+                   _ordered(message.joint_names, p.positions, joint_names)) for p in message.points]
+        if points and all(q is not None for _, q in points):
+            result.append((np.array([t for t, _ in points]), np.array([q for _, q in points])))
+    return result
+
+
+def _has(reader: BagReader, topic: str, msgtype: str) -> bool:
+    return topic in reader.topics and reader.topics[topic].type == msgtype
+
+
+def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
+    """None if the bag has no joint states with all the robot's joints (while executing)."""
+    if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
+        return None
+    from ..core import JOINT_NAMES, RobotModel, tool_geometry
+    times, positions = _joint_states(reader, JOINT_NAMES)
+    trajectories = _trajectories(reader, JOINT_NAMES) if _has(reader, TRAJECTORY, TRAJECTORY_TYPE) else []
+    errors = []
+    if trajectories:
+        # A trajectory runs from its first point until its last, or until the next one arrives.
+        inside = np.zeros(len(times), dtype=bool)
+        for k, (point_times, reference) in enumerate(trajectories):
+            end = point_times[-1] if k + 1 == len(trajectories) else min(point_times[-1], trajectories[k + 1][0][0])
+            window = (times >= point_times[0]) & (times <= end)
+            inside |= window
+            interpolated = np.column_stack([np.interp(times[window], point_times, reference[:, j])
+                                            for j in range(len(JOINT_NAMES))])
+            errors.append(np.abs(positions[window] - interpolated))
+        times, positions = times[inside], positions[inside]
+    if not len(times):
+        return None
+    data = RobotModel().create_data()
+    rcm = np.array([tool_geometry(*data.tool(q), rcm_point).rcm_distance for q in positions])
+    result = Execution(len(trajectories), len(times), float(rcm.max()), float(rcm.mean()))
+    if trajectories:
+        errors = np.vstack(errors)
+        result.tracking_max, result.tracking_mean = float(errors.max()), float(errors.mean())
+        result.worst_joint = JOINT_NAMES[int(np.unravel_index(errors.argmax(), errors.shape)[1])]
+    return result
+
+
+def report(reader: BagReader, problem: str = "seed_strict") -> str:
+    """The text of `rcm inspect`; `problem` gives the RCM point and tolerance."""
+    size = sum(path.stat().st_size for path in reader.files)
+    start = datetime.fromtimestamp(reader.start * 1e-9, timezone.utc).isoformat(timespec="milliseconds")
+    lines = [f"bag:       {reader.path} ({len(reader.files)} file{'s' * (len(reader.files) > 1)}, "
+             f"{size / 1024:.1f} KiB)",
+             f"start:     {start}",
+             f"duration:  {reader.duration:.3f} s",
+             f"messages:  {reader.message_count}",
+             "topics:"]
+    width = max((len(name) for name in reader.topics), default=0)
+    type_width = max((len(topic.type) for topic in reader.topics.values()), default=0)
+    for name, topic in sorted(reader.topics.items()):
+        latched = any(q.get("durability") == "transient_local" for q in topic.offered_qos_profiles)
+        lines.append(f"  {name:<{width}}  {topic.type:<{type_width}}  {reader.counts[name]:>7}"
+                     + ("  latched" if latched else ""))
+    if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
+        return "\n".join(lines)
+    from ..core import load_problem
+    constraint = load_problem(problem).constraint
+    executed = execution(reader, constraint.point)
+    if executed is None:
+        lines.append(f"no complete joint state on {JOINT_STATES} to evaluate")
+        return "\n".join(lines)
+    if executed.trajectories:
+        plural = "y" if executed.trajectories == 1 else "ies"
+        lines.append(f"execution: {executed.trajectories} trajector{plural} on {TRAJECTORY}, "
+                     f"{executed.samples} joint states while executing")
+    else:
+        lines.append(f"joint states: {executed.samples} (no trajectory on {TRAJECTORY})")
+    lines.append(f"  RCM error ({problem}, tolerance {constraint.tolerance * 1e3:.2f} mm): "
+                 f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm")
+    if executed.tracking_max is not None:
+        lines.append(f"  joint tracking: max {executed.tracking_max:.4f} rad ({executed.worst_joint}), "
+                     f"mean {executed.tracking_mean:.4f} rad")
+    return "\n".join(lines)

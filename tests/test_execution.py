@@ -1,0 +1,90 @@
+"""Planner + simulator over DDS: a planned seed motion executed in MuJoCo keeps the RCM."""
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from iiwa_sim import mjcf
+from rcm_msgs.srv import PlanPath
+from rcm_planner.bringup import executable
+from rcm_planner.client import RcmPlannerClient
+from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def spin_until(executor, condition, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        executor.spin_once(timeout_sec=0.05)
+
+
+@pytest.fixture
+def system(processes, ros_node):
+    sim = processes.start("sim", [str(executable("iiwa_sim", "sim_node"))])
+    planner = processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
+    client = RcmPlannerClient(node=ros_node)
+    deadline = time.monotonic() + 30
+    while not client.wait_for_server(timeout=0.5):
+        for process in (sim, planner):
+            assert process.poll() is None, processes.log(process)
+        assert time.monotonic() < deadline, "plan service did not appear"
+    states = []
+    ros_node.create_subscription(JointState, "/joint_states", states.append, 100)
+    spin_until(client._executor, lambda: states, 20, "/joint_states from the simulator")
+    yield client, states
+    for process in (sim, planner):
+        assert process.poll() is None, processes.log(process)
+
+
+def positions(states):
+    return np.array([[s.position[list(s.name).index(n)] for n in JOINT_NAMES] for s in states])
+
+
+def test_executed_seed_motion_keeps_the_rcm(system):
+    client, states = system
+    strict = load_problem("seed_strict")
+    for planner in ("rrt_connect", "rrt"):
+        before = len(states)
+        # Start empty: from the simulator's measured joint state, as a user's ros2 service call does.
+        goal = strict.goal if planner == "rrt_connect" else strict.start
+        response = client.plan(goal=goal, planner=planner, seed=2, execute=True, timeout=60)
+        assert response.success and response.error_code == PlanPath.Response.SUCCESS, response.message
+        assert response.message.endswith("executed")
+        client._executor.spin_once(timeout_sec=0.3)
+        measured = positions(states[before:])
+        assert len(measured) > 50
+        data = RobotModel().create_data()
+        executed = max(tool_geometry(*data.tool(q), strict.constraint.point).rcm_distance for q in measured)
+        assert executed <= strict.constraint.tolerance, f"{planner}: executed RCM error {executed * 1e3:.3f} mm"
+        final = np.array(response.trajectory.points[-1].positions)
+        assert np.abs(measured[-1] - final).max() < 5e-4
+        if planner == "rrt_connect":
+            assert executed < 1e-3   # projected plan: the executed error is the servo's tracking only
+
+
+def test_running_sim_kinematics_equal_pinocchio(system, ros_node):
+    """The description the running simulator publishes, loaded by Pinocchio and by MuJoCo, puts
+    the needle tip at the same place for the measured joint states."""
+    client, states = system
+    descriptions = []
+    ros_node.create_subscription(String, "/robot_description", descriptions.append, LATCHED)
+    spin_until(client._executor, lambda: descriptions, 20, "/robot_description")
+    with tempfile.TemporaryDirectory() as directory:
+        urdf = Path(directory) / "iiwa.urdf"
+        urdf.write_text(descriptions[0].data)
+        from_sim = RobotModel(urdf).create_data()
+        model = mjcf.build_model(urdf)
+    mj_data = mujoco.MjData(model)
+    ours = RobotModel().create_data()
+    for q in positions(states[-20:]):
+        _, tip = from_sim.tool(q)
+        np.testing.assert_allclose(mjcf.site_positions(model, mj_data, q)[1], tip, atol=1e-6)
+        np.testing.assert_allclose(ours.tool(q)[1], tip, atol=1e-6)
