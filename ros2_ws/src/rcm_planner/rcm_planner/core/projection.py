@@ -25,14 +25,12 @@ def rcm_residual_jacobian(robot_data: RobotData, q: np.ndarray, point: np.ndarra
     robot_data.update(q, jacobians=True)
     pose = robot_data.flange_pose()
     jacobian = robot_data.flange_jacobian()
-    linear, angular = jacobian[:3], jacobian[3:]
-    offset = point - pose.translation
-    rows = []
-    for k in range(2):
-        axis = pose.rotation[:, k]
-        # d/dt axis . (p - b) = (w x axis) . (p - b) - axis . v = (axis x (p - b)) . w - axis . v
-        rows.append(np.cross(axis, offset) @ angular - axis @ linear)
-    return pose.rotation[:, :2].T @ offset, np.array(rows)
+    axes = pose.rotation[:, :2]
+    x, y, z = point - pose.translation
+    # d/dt axis . (p - b) = (w x axis) . (p - b) - axis . v = (axis x (p - b)) . w - axis . v, and
+    # axis x o = -[o]x axis (written out: np.cross costs more than the rest of this function).
+    crosses = -np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ axes
+    return axes.T @ np.array([x, y, z]), crosses.T @ jacobian[3:] - axes.T @ jacobian[:3]
 
 
 @dataclass(frozen=True)
