@@ -20,7 +20,7 @@ import time
 import numpy as np
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcm_msgs.srv import PlanPath
@@ -37,6 +37,8 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
 JOINT_STATE_WAIT = 2.0        # s to wait for one when a request needs it (e.g. just after bring-up)
 EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
+SIMULATOR_SILENCE = 1.5       # s without /joint_states during an execution: the simulator stopped
+EXECUTION_POLL = 0.1          # s between checks for the simulator while waiting for its result
 TERMINAL_STATES = {"succeeded", "rejected", "preempted"}
 
 
@@ -83,10 +85,13 @@ class PlannerNode(Node):
         requests = ReentrantCallbackGroup()
         self._trajectory_pub = self.create_publisher(JointTrajectory, "/rcm_planner/trajectory", LATCHED)
         self._markers_pub = self.create_publisher(MarkerArray, "/rcm_planner/markers", LATCHED)
-        self._rcm_error_pub = self.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
         self._command_pub = self.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, 10,
-                                 callback_group=MutuallyExclusiveCallbackGroup())
+        # The 100 Hz joint states live on a companion node spun by a single-threaded executor: rclpy's
+        # multi-threaded executor costs about a whole core at that message rate (measured), the
+        # single-threaded one a few percent. Requests stay concurrent on the multi-threaded one.
+        self.state_listener = rclpy.create_node("planner_node_state_listener", context=self.context)
+        self._rcm_error_pub = self.state_listener.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
+        self.state_listener.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
         self.create_subscription(String, "/iiwa/trajectory_status", self._on_status, LATCHED,
                                  callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
@@ -206,6 +211,9 @@ class PlannerNode(Node):
             return True, "sent to /iiwa/joint_trajectory (no status topic to confirm execution)"
         timeout = duration + EXECUTION_MARGIN
         deadline = time.monotonic() + timeout
+        # A killed simulator sends no final status (and DDS may take many seconds to notice that its
+        # publisher is gone): when its /joint_states stop, fail now instead of at the deadline.
+        watch_states = self._joint_state_age() <= JOINT_STATE_MAX_AGE
         with self._status:
             while True:
                 outcome = self._execution_outcome(sent_after)
@@ -214,14 +222,23 @@ class PlannerNode(Node):
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False, f"execution failed: no result from the simulator within {timeout:.0f} s"
-                self._status.wait(remaining)
+                if watch_states and (silence := self._joint_state_age()) > SIMULATOR_SILENCE:
+                    return False, (f"execution failed: simulator stopped during execution (no /joint_states "
+                                   f"for {silence:.1f} s)")
+                self._status.wait(min(remaining, EXECUTION_POLL))
+
+    def _joint_state_age(self) -> float:
+        with self._state_lock:
+            state = self._joint_state
+        return float("inf") if state is None else time.monotonic() - state[0]
 
     def _execution_outcome(self, sent_after: int) -> tuple[bool, str] | None:
         """From the statuses received since sending (iiwa_sim numbers goals): ours is the first goal
         id that appears; it ends with its own final state, or when a later goal appears."""
         ours = None
         for number, status in self._statuses:
-            if number <= sent_after or "id" not in status:
+            # "idle" (id 0) is a simulator starting up, never the outcome of our goal.
+            if number <= sent_after or "id" not in status or status.get("state") == "idle":
                 continue
             if ours is None:
                 ours = status["id"]
@@ -234,11 +251,21 @@ class PlannerNode(Node):
         return None
 
 
+def _spin(executor) -> None:
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = None
     try:
         node = PlannerNode()
+        states = SingleThreadedExecutor()
+        states.add_node(node.state_listener)
+        threading.Thread(target=_spin, args=(states,), name="joint_states", daemon=True).start()
         executor = MultiThreadedExecutor(num_threads=6)
         executor.add_node(node)
         executor.spin()
@@ -246,6 +273,7 @@ def main(args=None) -> None:
         pass
     finally:
         if node is not None:
+            node.state_listener.destroy_node()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -51,6 +51,9 @@ class RcmConstraint:
             object.__setattr__(self, name, value)
         if self.tolerance == 0.0:
             raise ConstraintError("rcm.tolerance must be positive")
+        if self.max_tilt > 0.0 and not norm:
+            raise ConstraintError("rcm.max_tilt needs a unit rcm.outward_normal; the normal is zero "
+                                  "(zero = no orientation or tilt check)")
 
     @property
     def has_orientation(self) -> bool:

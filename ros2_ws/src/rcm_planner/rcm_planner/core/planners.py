@@ -57,6 +57,11 @@ class ConstrainedSpace:
         step or edge fails. The last yielded configuration is q_to itself when it arrives."""
         q, distance = q_from, float(np.linalg.norm(q_to - q_from))
         while distance > 1e-9:
+            if distance <= step and self.checker.check_edge(q, q_to).ok:
+                # The last step goes straight to q_to, also when q_to lies off the manifold (a raw
+                # start or goal), where projected steps would never arrive.
+                yield q_to.copy()
+                return
             q_new = self.steer(q, q_to, step)
             if q_new is None:
                 return
@@ -261,6 +266,8 @@ class SeedRRTStar(SeedRRT):
             parent, cost = near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near]))
             neighbours = tree.near(q_new, self.radius)
             for candidate in neighbours:
+                if self._out_of_time():   # a dense neighbourhood costs many edge checks: keep the limit
+                    break
                 candidate_cost = tree.cost[candidate] + float(np.linalg.norm(q_new - tree.q[candidate]))
                 if candidate_cost < cost and self._edge_ok(tree.q[candidate], q_new):
                     parent, cost = int(candidate), candidate_cost
@@ -268,6 +275,8 @@ class SeedRRTStar(SeedRRT):
             for neighbour in neighbours:   # rewire around the new node
                 if neighbour == parent:
                     continue
+                if self._out_of_time():
+                    break
                 through_new = cost + float(np.linalg.norm(tree.q[neighbour] - q_new))
                 if through_new < tree.cost[neighbour] and self._edge_ok(q_new, tree.q[neighbour]):
                     tree.reparent(int(neighbour), index, through_new)

@@ -18,7 +18,7 @@ from .constraint import ConstraintError, RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
 from .planners import PLANNERS, ConstrainedSpace, PlanningTask, SearchResult
-from .postprocess import TimedTrajectory, densify, shortcut, time_parameterize
+from .postprocess import TimeParameterizationError, TimedTrajectory, densify, shortcut, time_parameterize
 from .problem import Problem, config_dir, load_problem
 from .robot import RobotModel
 
@@ -46,6 +46,11 @@ MAX_ITERATIONS = 1_000_000
 MAX_STEP = 1.0          # rad
 MAX_GOAL_TOLERANCE = 1.0  # rad
 MAX_TIME_LIMIT = 600.0  # s
+# Shares of a request's time_limit (from its arrival): the search stops at the first, shortcutting at
+# the second, leaving the rest for densifying and timing, so that the whole request keeps its limit.
+SEARCH_SHARE = 0.85
+SHORTCUT_SHARE = 0.95
+BASE_AXIS_CLEARANCE = 0.15  # m: a port this close to the base axis below the shoulder is inside the robot
 
 
 @dataclass(frozen=True)
@@ -121,6 +126,26 @@ def _limit_violation(robot: RobotModel, q: np.ndarray) -> str:
     return ""
 
 
+def _base_violation(robot: RobotModel, point: np.ndarray) -> str:
+    """Why an RCM port point lies inside the robot's base (the link-0 capsule, or the column the first
+    joint sweeps below the shoulder), or "" when it does not."""
+    for capsule in robot.capsules:
+        if capsule.joint != 0:
+            continue
+        a, b = capsule.ends
+        along = float(np.clip((point - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
+        distance = float(np.linalg.norm(point - (a + along * (b - a))))
+        if distance < capsule.radius:
+            return (f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base ({capsule.name} "
+                    f"capsule: {distance:.3f} m from its axis, radius {capsule.radius:.3f} m)")
+    shoulder = float((robot.model.jointPlacements[1] * robot.model.jointPlacements[2]).translation[2])
+    radial = float(math.hypot(point[0], point[1]))
+    if point[2] < shoulder and radial < BASE_AXIS_CLEARANCE:
+        return (f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base: {radial:.3f} m from "
+                f"the base axis (minimum {BASE_AXIS_CLEARANCE:g} m below the shoulder at z = {shoulder:.3f} m)")
+    return ""
+
+
 def _bounded(value: float, name: str, high: float, default: float) -> float:
     value = float(value)
     if value == 0.0:
@@ -170,6 +195,8 @@ class RcmPlanner:
                             f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
         settings = self.planner_settings(name)
         constraint = request.constraint or self.default_constraint
+        if request.constraint is not None and (violation := _base_violation(robot, constraint.point)):
+            raise PlanError(ErrorCode.INVALID_REQUEST, violation)
         checker = self._default_checker if request.constraint is None else self._checker(constraint)
         if request.start is None:
             raise PlanError(ErrorCode.NO_JOINT_STATE, "no start given and no current joint state")
@@ -190,8 +217,9 @@ class RcmPlanner:
         goal = self._goal(request, checker, start, request.seed)
 
         space = ConstrainedSpace(checker, projection=bool(settings.get("projection", name == "rrt_connect")))
+        search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
         task = PlanningTask(start=start, goal=goal, goal_tolerance=goal_tolerance, max_iterations=max_iterations,
-                            time_limit=time_limit, step_size=step, seed=request.seed)
+                            time_limit=search_limit, step_size=step, seed=request.seed)
         planner = PLANNERS[name](space, task, settings)
         search = planner.solve()
         search_time = time.perf_counter() - started
@@ -201,11 +229,15 @@ class RcmPlanner:
             raise PlanError(ErrorCode.NO_SOLUTION,
                             f"{name} found no path within {reason} ({limit}); closest approach to the "
                             f"goal {search.best_distance:.4g} rad (goal_tolerance {goal_tolerance:g} rad)")
-        path = shortcut(space, search.path, planner.rng, attempts=self.settings.shortcut_attempts, step=step)
+        path = shortcut(space, search.path, planner.rng, attempts=self.settings.shortcut_attempts, step=step,
+                        deadline=started + SHORTCUT_SHARE * time_limit)
         path = densify(space, path, self.settings.densify_gap)
-        trajectory = time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
-                                       np.full(robot.nq, self.settings.acceleration_limit),
-                                       self.settings.trajectory_period)
+        try:
+            trajectory = time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
+                                           np.full(robot.nq, self.settings.acceleration_limit),
+                                           self.settings.trajectory_period)
+        except TimeParameterizationError as error:
+            raise PlanError(ErrorCode.NO_SOLUTION, f"{name} found a path but timing it failed: {error}") from error
         metrics = path_metrics(robot.create_data(), trajectory.positions, goal, constraint.point,
                                planning_time=time.perf_counter() - started, iterations=search.iterations,
                                nodes=search.nodes, time_to_first_solution=search.time_to_first_solution)
@@ -228,6 +260,13 @@ class RcmPlanner:
         tip = np.asarray(request.goal_tip, dtype=float).reshape(-1)
         if tip.shape != (3,) or not np.all(np.isfinite(tip)):
             raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip must be 3 finite coordinates (m), got {tip.tolist()}")
+        constraint = checker.constraint
+        if self.checks.safety_radius and constraint.safety_radius > 0.0:
+            reach = float(np.linalg.norm(tip - constraint.point))
+            if constraint.safety_radius < reach < robot.tool_length:   # beyond the needle: solve_tip_ik says so
+                raise PlanError(ErrorCode.INVALID_GOAL,
+                                f"goal_tip {np.round(tip, 4).tolist()} m is outside the safety sphere: "
+                                f"{reach:.3f} m from the port (rcm.safety_radius {constraint.safety_radius:g} m)")
         result = solve_tip_ik(checker, tip, [start], np.random.default_rng(seed if seed else None))
         if result.q is None:
             raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip {np.round(tip, 4).tolist()} m: {result.reason}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,14 +24,17 @@ logging.getLogger("toppra").setLevel(logging.WARNING)
 
 
 def shortcut(space: ConstrainedSpace, path: np.ndarray, rng: np.random.Generator, *, attempts: int,
-             step: float) -> np.ndarray:
+             step: float, deadline: float | None = None) -> np.ndarray:
     """Random shortcutting: replace the stretch between two random waypoints by a direct connection
     (a straight checked edge, or a projected walk on the manifold) when that is shorter. At most
-    `attempts` tries, and no more than twice the path's waypoints in a row without a gain."""
+    `attempts` tries, and no more than twice the path's waypoints in a row without a gain; none
+    after `deadline` (time.perf_counter() seconds), if given."""
     path = np.asarray(path, dtype=float)
     failures = 0
     for _ in range(attempts):
         if len(path) < 3 or failures > 2 * len(path):
+            break
+        if deadline is not None and time.perf_counter() >= deadline:
             break
         i, j = sorted(rng.choice(len(path), size=2, replace=False))
         if j - i < 2:
@@ -119,9 +123,13 @@ def time_parameterize(space: ConstrainedSpace, path: np.ndarray, velocity_limit:
     path = path[keep]
     if len(path) < 2:
         return TimedTrajectory(np.array([0.0]), path[:1].copy(), np.zeros_like(path[:1]))
-    smooth = _sample(_toppra(path, velocity_limit, acceleration_limit), period)
+    try:
+        smooth = _sample(_toppra(path, velocity_limit, acceleration_limit), period)
+    except TimeParameterizationError:   # toppra can fail on the spline: the edges one by one below
+        smooth = None
     checker = space.checker
-    if all(checker.check_edge(a, b).ok for a, b in zip(smooth.positions[:-1], smooth.positions[1:])):
+    if smooth is not None and all(checker.check_edge(a, b).ok
+                                  for a, b in zip(smooth.positions[:-1], smooth.positions[1:])):
         return smooth
     pieces, t0 = [], 0.0
     for q0, q1 in zip(path[:-1], path[1:]):

@@ -1,0 +1,156 @@
+"""Faults over DDS with real processes: the simulator killed during an execution, the recorder killed
+with SIGKILL mid-run, a node restarted: the others go on without a restart.
+
+The recorder's SIGKILL in detail (a bag that `rcm bag repair` finishes, nothing lost but the last
+flush interval, <= ~1 s) is tests/test_recorder.py::test_killed_recorder_leaves_a_bag_that_repair_finishes;
+here the recorder is killed beside the planner and the simulator, and the bag it leaves is repaired.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from rcm_msgs.srv import PlanPath
+from rcm_planner.bringup import executable
+from rcm_planner.client import RcmPlannerClient
+from rcm_planner.core import load_problem
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STRICT = load_problem("seed_strict")
+
+
+class System:
+    def __init__(self, processes, ros_node, tmp_path):
+        self.processes, self.node, self.tmp_path = processes, ros_node, tmp_path
+        self.client = RcmPlannerClient(node=ros_node)
+        self.executor = self.client._executor
+        self.states, self.statuses = [], []
+        ros_node.create_subscription(JointState, "/joint_states", lambda m: self.states.append(time.monotonic()), 10)
+        ros_node.create_subscription(String, "/iiwa/trajectory_status",
+                                     lambda m: self.statuses.append(json.loads(m.data)), LATCHED)
+        self.watched: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, package: str, executable_name: str, *arguments: str) -> subprocess.Popen:
+        process = self.processes.start(f"{name}_{time.monotonic_ns()}",
+                                       [str(executable(package, executable_name)), *arguments], cwd=self.tmp_path)
+        self.watched[name] = process
+        return process
+
+    def kill(self, name: str, sig=signal.SIGKILL) -> None:
+        process = self.watched.pop(name)
+        os.killpg(process.pid, sig)
+        process.wait(10)
+
+    def alive(self) -> None:
+        for name, process in self.watched.items():
+            assert process.poll() is None, f"{name} died:\n" + self.processes.log(process)
+
+    def spin_until(self, condition, timeout, what) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            self.alive()
+            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def fresh_states(self) -> None:
+        """Wait for /joint_states from a running simulator."""
+        count = len(self.states)
+        self.spin_until(lambda: len(self.states) > count + 3, 60, "/joint_states")
+
+    def wait_for_planner(self) -> None:
+        self.spin_until(lambda: self.client.wait_for_server(timeout=0.2), 60, "/rcm_planner/plan")
+
+    def plan_and_execute(self, goal, seed: int) -> PlanPath.Response:
+        return self.client.plan(goal=goal, planner="rrt_connect", seed=seed, execute=True, timeout=90)
+
+
+@pytest.fixture
+def system(processes, ros_node, tmp_path):
+    system = System(processes, ros_node, tmp_path)
+    system.start("sim", "iiwa_sim", "sim_node")
+    system.start("planner", "rcm_planner", "planner_node")
+    system.wait_for_planner()
+    system.fresh_states()
+    yield system
+    system.alive()
+
+
+def test_killed_simulator_fails_the_execution_fast_and_a_new_one_is_served(system):
+    # An execution in progress (empty start: from the simulator's joint states) ...
+    future = system.client._client.call_async(PlanPath.Request(planner="rrt_connect", goal=STRICT.goal.tolist(),
+                                                               seed=5, execute=True))
+    seen = len(system.statuses)
+    system.spin_until(lambda: future.done() or any(s["state"] == "executing" for s in system.statuses[seen:]),
+                      60, "the simulator executing the plan")
+    assert not future.done(), future.result().message
+    # ... when the simulator dies: no final status will ever come.
+    system.kill("sim")
+    killed = time.monotonic()
+    system.spin_until(future.done, 30, "the planner's answer")
+    noticed = time.monotonic() - killed
+    response = future.result()
+    assert response.error_code == PlanPath.Response.EXECUTION_FAILED, response.message
+    assert "simulator stopped during execution" in response.message
+    # Fast: well before the old wait of duration + 10 s.
+    assert noticed < 8.0, f"took {noticed:.1f} s to notice"
+
+    # A new simulator (the robot back at its initial positions): the same planner serves it.
+    system.start("sim", "iiwa_sim", "sim_node")
+    system.fresh_states()
+    response = system.plan_and_execute(STRICT.goal, seed=6)
+    assert response.success and response.message.endswith("executed"), response.message
+
+
+def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, tmp_path):
+    bag = tmp_path / "bag"
+    system.start("recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={bag}")
+    system.spin_until(lambda: any(i.node_name == "recorder_node"
+                                  for i in system.node.get_subscriptions_info_by_topic("/joint_states")),
+                      60, "the recorder subscribed to /joint_states")
+    response = system.plan_and_execute(STRICT.goal, seed=8)
+    assert response.success and response.message.endswith("executed"), response.message
+
+    # The recorder killed mid-run: planner and simulator go on; the bag is repairable.
+    system.kill("recorder")
+    system.fresh_states()
+    response = system.plan_and_execute(STRICT.start, seed=9)
+    assert response.success and response.message.endswith("executed"), response.message
+    repair = subprocess.run([sys.executable, "-m", "rcm_planner.cli", "bag", "repair", str(bag)],
+                            capture_output=True, text=True, timeout=60)
+    assert repair.returncode == 0, repair.stdout + repair.stderr
+    assert (bag / "metadata.yaml").exists()
+
+    # The planner restarted (SIGKILL, then a new process): the simulator runs on, the new planner
+    # serves it.
+    system.kill("planner")
+    system.fresh_states()
+    system.start("planner", "rcm_planner", "planner_node")
+    system.wait_for_planner()
+    # The killed planner's service may still be in the DDS graph (its lease has not run out), so the
+    # first request can go out before the new server is matched, and be lost: retry, as a client would.
+    for attempt in range(8):
+        try:
+            response = system.client.plan(goal=STRICT.goal, planner="rrt_connect", seed=10, execute=True, timeout=6)
+            break
+        except TimeoutError:
+            system.alive()
+    else:
+        pytest.fail("the restarted planner did not answer 8 requests of 6 s each")
+    assert response.success and response.message.endswith("executed"), response.message
+
+    # A recorder restarted records again beside them.
+    second = tmp_path / "bag2"
+    recorder = system.start("recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={second}")
+    # (its own log, not the graph: the killed recorder's subscription may linger there for a while)
+    system.spin_until(lambda: "recording /joint_states" in system.processes.log(recorder), 60,
+                      "the new recorder recording /joint_states")
+    system.fresh_states()
+    system.kill("recorder", signal.SIGINT)
+    assert (second / "metadata.yaml").exists()
