@@ -6,6 +6,7 @@ SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason i
 """
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -16,6 +17,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 STOP_GRACE = 5.0  # s per signal before escalating
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: the kernel sends SIGTERM when the bring-up itself dies, even by
+    SIGKILL, so no node outlives it."""
+    _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+_LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
 
 
 def executable(package: str, name: str) -> Path:
@@ -63,7 +74,8 @@ class Bringup:
         node = NodeProcess(name, [str(c) for c in command])
         node.process = subprocess.Popen(node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, start_new_session=True, text=True,
-                                        bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
+                                        bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
+                                        preexec_fn=_die_with_parent if _LIBC is not None else None)
         node.reader = threading.Thread(target=self._relay, args=(node,), daemon=True)
         node.reader.start()
         self.nodes.append(node)

@@ -182,6 +182,8 @@ def main(args) -> int:
     started = time.monotonic()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     log = (out / "nodes.log").open("w")
+    problem = load_problem("seed_strict")
+    constraint = problem.constraint
     rows, failure = [], ""
     with Bringup(log=log, echo=args.verbose) as bringup:
         for name, command in standard_nodes(real_time_factor=1.0, record=True, bag_dir=str(out / "bag")):
@@ -207,16 +209,16 @@ def main(args) -> int:
         (out / "results.md").write_text(f"# rcm demo: seed_strict\n\n{table}\n")
         (out / "results.json").write_text(json.dumps(
             [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1))
-        plot_rcm_error(rows, load_problem("seed_strict").constraint.tolerance, out / "rcm_error.png")
+        plot_rcm_error(rows, constraint.tolerance, out / "rcm_error.png")
         from iiwa_sim.render import render_strip
-        constraint = load_problem("seed_strict").constraint
+        goal_tip = RobotModel().create_data().tool(problem.goal)[1]
         spheres = [(constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
-                   (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12))]
+                   (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12)),
+                   (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))]
         for r in rows:
             render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png", spheres)
     print(f"\nwrote {out}/ in {time.monotonic() - started:.0f} s")
-    tolerance = load_problem("seed_strict").constraint.tolerance
-    over = [r["planner"] for r in rows if not r["max_executed_rcm_error"] <= tolerance]
+    over = [r["planner"] for r in rows if not r["max_executed_rcm_error"] <= constraint.tolerance]
     if failure or len(rows) < len(PLANNERS) or over:
         print(f"rcm demo FAILED: {failure or 'executed RCM error over the tolerance for ' + ', '.join(over)}",
               file=sys.stderr)
