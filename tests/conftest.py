@@ -30,6 +30,16 @@ class Processes:
         self.running.append((process, log))
         return process
 
+    def wait_for_plan_service(self, client, timeout: float = 60.0) -> None:
+        """Until `client` (an RcmPlannerClient) sees /rcm_planner/plan; fails with the logs of any
+        process that died meanwhile."""
+        deadline = time.monotonic() + timeout
+        while not client.wait_for_server(timeout=0.5):
+            for process, _ in self.running:
+                assert process.poll() is None, self.log(process)
+            assert time.monotonic() < deadline, "plan service did not appear:\n" + "\n".join(
+                self.log(process) for process, _ in self.running)
+
     def log(self, process: subprocess.Popen) -> str:
         return next(log for p, log in self.running if p is process).read_text()
 

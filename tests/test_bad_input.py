@@ -158,10 +158,7 @@ def planner(tmp_path_factory):
     client = RcmPlannerClient(node=node)
     try:
         process = processes.start("planner_node", [str(executable("rcm_planner", "planner_node"))])
-        deadline = time.monotonic() + 60
-        while not client.wait_for_server(timeout=0.5):
-            assert process.poll() is None, processes.log(process)
-            assert time.monotonic() < deadline, "plan service did not appear:\n" + processes.log(process)
+        processes.wait_for_plan_service(client, timeout=60)
         yield SimpleNamespace(process=process, client=client, processes=processes)
         assert process.poll() is None, "planner_node died:\n" + processes.log(process)
     finally:

@@ -3,7 +3,6 @@ import sys
 import time
 
 import numpy as np
-import pytest
 
 from rcm_msgs.msg import PlanningMetrics, RcmConstraint
 from rcm_msgs.srv import PlanPath

@@ -1,12 +1,9 @@
 """planner_node in a subprocess, called over DDS with RcmPlannerClient."""
-import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -16,7 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from rcm_msgs.srv import PlanPath
 from rcm_planner.client import RcmPlannerClient
-from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
+from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANNER_NODE = ROOT / "ros2_ws/install/rcm_planner/lib/rcm_planner/planner_node"
@@ -47,10 +44,7 @@ def request_from_yaml(text: str) -> PlanPath.Request:
 def planner(processes, ros_node):
     process = processes.start("planner_node", [str(PLANNER_NODE)])
     client = RcmPlannerClient(node=ros_node)
-    deadline = time.monotonic() + 30
-    while not client.wait_for_server(timeout=0.5):
-        assert process.poll() is None, processes.log(process)
-        assert time.monotonic() < deadline, "plan service did not appear:\n" + processes.log(process)
+    processes.wait_for_plan_service(client, timeout=30)
     yield process, client
     assert process.poll() is None, "planner_node died:\n" + processes.log(process)
 

@@ -1,10 +1,8 @@
 """Planners and the planning pipeline of rcm_planner.core (no ROS)."""
-import math
-
 import numpy as np
 import pytest
 
-from rcm_planner.core import CheckSettings, RcmConstraint, RobotModel, ValidityChecker, load_problem, tool_geometry
+from rcm_planner.core import RcmConstraint, RobotModel, ValidityChecker, tool_geometry
 from rcm_planner.core.planners import PLANNERS
 from rcm_planner.core.planning import ErrorCode, PlannerSettings, PlanRequest, RcmPlanner
 

@@ -2,7 +2,6 @@
 time_limit honoured; no crash, no memory / thread / file-descriptor growth. (`python scripts/soak.py`
 runs the full 1000 requests.)"""
 import importlib.util
-import time
 from pathlib import Path
 
 import pytest
@@ -20,10 +19,7 @@ _spec.loader.exec_module(soak)
 def planner(processes, ros_node):
     process = processes.start("planner_node", [str(executable("rcm_planner", "planner_node"))])
     client = RcmPlannerClient(node=ros_node)
-    deadline = time.monotonic() + 60
-    while not client.wait_for_server(timeout=0.5):
-        assert process.poll() is None, processes.log(process)
-        assert time.monotonic() < deadline, "plan service did not appear:\n" + processes.log(process)
+    processes.wait_for_plan_service(client, timeout=60)
     yield process, client
     assert process.poll() is None, "planner_node died:\n" + processes.log(process)
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .checks import CheckSettings, ValidityChecker
-from .constraint import ConstraintError, RcmConstraint
+from .checks import ValidityChecker
+from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
 from .planners import PLANNERS, ConstrainedSpace, PlanningTask, SearchResult
