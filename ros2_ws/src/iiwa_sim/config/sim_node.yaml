@@ -8,3 +8,4 @@ sim_node:
                         -0.399524854051, 1.087419150574, -0.715610459984]
     real_time_factor: 1.0           # sim time per wall-clock time; 0 = as fast as possible
     publish_clock: false            # publish /clock and stamp joint states with sim time
+    scene_file: ""                  # YAML whose obstacles list (table, patient) is drawn; "" = none

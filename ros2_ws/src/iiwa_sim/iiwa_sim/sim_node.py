@@ -38,7 +38,9 @@ Subscribes
 
 Parameters (read-only; defaults also in config/sim_node.yaml)
   physics_rate [Hz], publish_rate [Hz] (rounded to whole physics steps), initial_positions [rad],
-  real_time_factor (sim time / wall-clock time; 0 = as fast as possible), publish_clock.
+  real_time_factor (sim time / wall-clock time; 0 = as fast as possible), publish_clock,
+  scene_file: a YAML file whose `obstacles` list (iiwa_sim.scene: table, patient, ...) is drawn in the
+      model as static shapes without contacts, e.g. the planner's problem file; "" = none.
 """
 from __future__ import annotations
 
@@ -65,7 +67,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
-from . import mjcf
+from . import mjcf, scene
 from .description import JOINT_NAMES, urdf_path
 from .trajectory import GoalError, Reference, Trajectory, check_positions, check_trajectory
 
@@ -78,6 +80,7 @@ PARAMETERS = {  # name: (default, description)
     "initial_positions": (INITIAL_POSITIONS, "joint positions at start-up, iiwa_joint_1..7 [rad]"),
     "real_time_factor": (1.0, "sim time per wall-clock time; 0 = as fast as possible"),
     "publish_clock": (False, "publish /clock and stamp joint states with sim time"),
+    "scene_file": ("", "YAML file whose obstacles list is drawn as static shapes; empty = none"),
 }
 GOAL_TOLERANCE = 1e-4  # rad: every joint this close to the last point = succeeded
 MAX_LAG = 0.5          # s: the physics catches up after shorter stalls, skips longer ones (suspend)
@@ -122,8 +125,11 @@ class SimNode(Node):
                 f"publish_rate {publish_rate} Hz is not physics_rate / an integer: publishing every "
                 f"{self._steps_per_publish} steps ({physics_rate / self._steps_per_publish:.6g} Hz)")
 
+        shapes = self._load_scene(value["scene_file"])
         urdf = urdf_path()
-        self._model = model = mjcf.build_model(urdf, timestep=1.0 / physics_rate)
+        spec = mjcf.build_spec(urdf, timestep=1.0 / physics_rate)
+        scene.add_to_spec(spec, shapes)   # world geoms only: joint, actuator and site ids are unchanged
+        self._model = model = spec.compile()
         self._data = mujoco.MjData(model)
         joints = [model.joint(name).id for name in JOINT_NAMES]
         self._qpos, self._qvel = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -161,6 +167,20 @@ class SimNode(Node):
         self.get_logger().info(
             f"simulating {urdf.name} at {physics_rate:g} Hz, real_time_factor {self._rtf:g}, joint "
             f"states every {self._steps_per_publish} steps, /clock {'on' if self._publish_clock else 'off'}")
+
+    def _load_scene(self, path: str) -> tuple[scene.Shape, ...]:
+        if not path:
+            return ()
+        try:
+            shapes = scene.load_scene(path)
+        except scene.SceneError as error:
+            # One line (YAML parser messages span several), naming the parameter; main reports it.
+            raise ValueError(f"scene_file: {' '.join(str(error).split())}") from None
+        if shapes:
+            self.get_logger().info(f"scene: {', '.join(s.name for s in shapes)} from {path}")
+        else:
+            self.get_logger().warning(f"scene: no obstacles in {path}")
+        return shapes
 
     def start(self) -> None:
         """Start the physics thread."""
