@@ -7,6 +7,7 @@ SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason i
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import signal
 import subprocess
@@ -15,6 +16,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import yaml
 
 STOP_GRACE = 5.0  # s per signal before escalating
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -152,10 +155,26 @@ class Bringup:
         self.stop()
 
 
+def problem_file() -> Path:
+    """The planner's default problem file (`problem` in config/planner_node.yaml), found the way
+    core.load_problem finds it: a name in the config directory, or a path."""
+    from .core import PlannerSettings, config_dir
+    name = PlannerSettings.load().problem
+    path = Path(name)
+    if path.suffix not in (".yaml", ".yml"):
+        path = config_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"the planner's problem {name!r} has no file {path}")
+    return path
+
+
 def standard_nodes(real_time_factor: float = 1.0, record: bool = True, bag_dir: str | None = None,
                    sim_params: dict | None = None) -> list[tuple[str, list[str]]]:
-    """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args."""
+    """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args.
+    The simulator draws the planner's scene (its problem file) unless sim_params has a scene_file."""
     params = {"real_time_factor": real_time_factor, **(sim_params or {})}
+    if "scene_file" not in params:
+        params["scene_file"] = str(problem_file())
     sim_args = [arg for key, value in params.items() for arg in ("-p", f"{key}:={_param(value)}")]
     nodes = [("sim", [executable("iiwa_sim", "sim_node"), "--ros-args", *sim_args]),
              ("planner", [executable("rcm_planner", "planner_node")])]
@@ -172,7 +191,16 @@ def _param(value) -> str:
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(_param(v) for v in value) + "]"
+    if isinstance(value, str) and _reads_as(value) != value:
+        return json.dumps(value)   # rcl reads -p values as YAML: "" fails, "true" would be a bool
     return str(value)
+
+
+def _reads_as(text: str):
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return None
 
 
 def main(args) -> int:
