@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RcmConstraint.msg"
   "msg/PlanningMetrics.msg"
   "srv/PlanPath.srv"
+  "srv/PlanInsertion.srv"
   DEPENDENCIES geometry_msgs trajectory_msgs
 )
 

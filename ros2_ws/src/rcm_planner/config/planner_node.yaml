@@ -1,7 +1,7 @@
 # Parameters of planner_node (ROS 2 parameter file), also read by the offline tools (rcm bench).
 planner_node:
   ros__parameters:
-    problem: seed_strict            # default constraint, checks and scene (config/<problem>.yaml)
+    problem: seed_patient           # default constraint, checks and scene (config/<problem>.yaml)
     default_planner: rrt_connect
     time_limit: 5.0                 # s, default for requests that give none
     # Time parameterization (toppra) and the trajectory sent to the controller.
@@ -10,6 +10,13 @@ planner_node:
     trajectory_period: 0.02         # s between trajectory points
     shortcut_attempts: 60
     densify_gap: 0.05               # rad: longest edge before time parameterization
+    # /rcm_planner/plan_insertion: defaults of approach_distance / insertion_depth (requests with 0),
+    # the tip's speed and acceleration along the insertion axis, and the spacing of its IK solutions.
+    approach_distance: 0.05         # m
+    insertion_depth: 0.10           # m
+    insertion_speed: 0.005          # m/s
+    insertion_acceleration: 0.02    # m/s^2
+    insertion_step: 0.001           # m
     # Which checks are on (each overrides the problem's value).
     checks:
       orientation: true

@@ -92,32 +92,48 @@ def _print_plan(response) -> None:
         print(f"  waypoints       {metrics.waypoints:10d}")
         last = response.trajectory.points[-1].time_from_start
         print(f"  duration        {last.sec + last.nanosec * 1e-9:10.2f} s")
+        for name, start in zip(getattr(response, "phase_names", ()), getattr(response, "phase_starts", ())):
+            print(f"  phase {name:<10}{start:10.2f} s")
 
 
-def plan_command(args) -> int:
+def _with_client(command: str, wait: float, send) -> int:
+    """Run send(client) against the running planner_node; print and map the outcome to an exit code."""
     import rclpy
     from .client import RcmPlannerClient
-    goal = args.goal if args.goal is not None else (np.radians(args.goal_deg).tolist() if args.goal_deg else None)
-    start = args.start if args.start is not None else (np.radians(args.start_deg).tolist() if args.start_deg else None)
     rclpy.init()
-    client = RcmPlannerClient("rcm_plan_cli")
+    client = RcmPlannerClient(f"rcm_{command}_cli")
     try:
-        if not client.wait_for_server(args.wait):
-            print(f"rcm plan: error: /rcm_planner/plan is not available after {args.wait:g} s "
+        if not client.wait_for_server(wait):
+            print(f"rcm {command}: error: the planner's services are not available after {wait:g} s "
                   "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)", file=sys.stderr)
             return 3
-        response = client.plan(goal=goal, goal_tip=args.goal_tip, start=start, planner=args.planner,
-                               seed=args.seed, execute=args.execute, time_limit=args.time_limit,
-                               max_iterations=args.max_iterations, step_size=args.step_size,
-                               goal_tolerance=args.goal_tolerance)
+        response = send(client)
         _print_plan(response)
         return 0 if response.success else 1
     except TimeoutError as error:
-        print(f"rcm plan: error: {error}", file=sys.stderr)
+        print(f"rcm {command}: error: {error}", file=sys.stderr)
         return 3
     finally:
         client.destroy()
         rclpy.shutdown()
+
+
+def _angles(rad, deg):
+    return rad if rad is not None else (np.radians(deg).tolist() if deg else None)
+
+
+def plan_command(args) -> int:
+    return _with_client("plan", args.wait, lambda client: client.plan(
+        goal=_angles(args.goal, args.goal_deg), goal_tip=args.goal_tip, start=_angles(args.start, args.start_deg),
+        planner=args.planner, seed=args.seed, execute=args.execute, time_limit=args.time_limit,
+        max_iterations=args.max_iterations, step_size=args.step_size, goal_tolerance=args.goal_tolerance))
+
+
+def insert_command(args) -> int:
+    return _with_client("insert", args.wait, lambda client: client.plan_insertion(
+        start=_angles(args.start, args.start_deg), goal=_angles(args.goal, args.goal_deg), goal_tip=args.goal_tip,
+        approach_distance=args.approach_distance, insertion_depth=args.depth, planner=args.planner,
+        retract=args.retract, execute=args.execute, seed=args.seed, time_limit=args.time_limit))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,6 +166,27 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--goal-tolerance", type=float, default=0.0, help="rad (0 = problem default)")
     plan.add_argument("--execute", action="store_true", help="execute on the simulator")
     plan.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
+    insert = commands.add_parser("insert", help="insert the needle through the port from outside the body "
+                                 "(or --retract), with the running planner_node")
+    insert.set_defaults(handler=insert_command)
+    target = insert.add_mutually_exclusive_group()
+    target.add_argument("--goal", type=float, nargs=7, metavar="RAD",
+                        help="then under the RCM to these joint angles [rad] (with --retract: free space to them)")
+    target.add_argument("--goal-deg", type=float, nargs=7, metavar="DEG", help="the same in deg")
+    target.add_argument("--goal-tip", type=float, nargs=3, metavar="M", help="then under the RCM to this tip "
+                        "position [m], base frame")
+    begin = insert.add_mutually_exclusive_group()
+    begin.add_argument("--start", type=float, nargs=7, metavar="RAD", help="start [rad] (default: /joint_states)")
+    begin.add_argument("--start-deg", type=float, nargs=7, metavar="DEG", help="start [deg]")
+    insert.add_argument("--retract", action="store_true", help="retract out of the body instead")
+    insert.add_argument("--approach-distance", type=float, default=0.0, help="m (0 = node default, 0.05)")
+    insert.add_argument("--depth", type=float, default=0.0, help="insertion depth past the port, m "
+                        "(0 = node default, 0.10)")
+    insert.add_argument("--planner", default="", help="planner of the free-space phases (default rrt_connect)")
+    insert.add_argument("--seed", type=int, default=0, help="random seed (0 = nondeterministic)")
+    insert.add_argument("--time-limit", type=float, default=0.0, help="s (0 = node default)")
+    insert.add_argument("--execute", action="store_true", help="execute on the simulator")
+    insert.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
     bench.add_command(commands)
     add_bag_commands(commands)
     args = parser.parse_args(argv)

@@ -1,4 +1,5 @@
-"""RcmPlannerClient: a Python API over /rcm_planner/plan (in the spirit of nav2_simple_commander).
+"""RcmPlannerClient: a Python API over /rcm_planner/plan and /rcm_planner/plan_insertion (in the
+spirit of nav2_simple_commander).
 
     import rclpy
     from rcm_planner.client import RcmPlannerClient
@@ -7,6 +8,9 @@
     client.wait_for_server()
     response = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0], planner="rrt_connect")
     print(response.success, response.message, response.metrics.planning_time)
+    inserted = client.plan_insertion(goal_tip=[0.77, 0.52, 0.40], execute=True)   # from outside the body
+    print(inserted.phase_names, inserted.phase_starts)
+    client.plan_insertion(retract=True, execute=True)                              # and back out
     client.destroy()
 """
 from __future__ import annotations
@@ -17,12 +21,13 @@ import rclpy
 from geometry_msgs.msg import Point
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rcm_msgs.srv import PlanPath
+from rcm_msgs.srv import PlanInsertion, PlanPath
 
 from .conversions import constraint_to_msg
 from .core import RcmConstraint
 
 SERVICE = "/rcm_planner/plan"
+INSERTION_SERVICE = "/rcm_planner/plan_insertion"
 
 
 class RcmPlannerClient:
@@ -33,11 +38,14 @@ class RcmPlannerClient:
         self._own_node = node is None
         self.node = node or rclpy.create_node(node_name)
         self._client = self.node.create_client(PlanPath, SERVICE)
+        self._insertion_client = self.node.create_client(PlanInsertion, INSERTION_SERVICE)
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
 
     def wait_for_server(self, timeout: float = 10.0) -> bool:
-        return self._client.wait_for_service(timeout_sec=timeout)
+        """Both services (one node serves them)."""
+        return self._client.wait_for_service(timeout_sec=timeout) and \
+            self._insertion_client.wait_for_service(timeout_sec=timeout)
 
     def plan(self, *, goal: Sequence[float] | None = None, goal_tip: Sequence[float] | None = None,
              start: Sequence[float] | None = None, planner: str = "", constraint: RcmConstraint | None = None,
@@ -56,17 +64,39 @@ class RcmPlannerClient:
             request.rcm = constraint_to_msg(constraint)
         return self.call(request, timeout)
 
-    def call(self, request: PlanPath.Request, timeout: float = 120.0) -> PlanPath.Response:
-        """Send a ready-made request."""
-        future = self._client.call_async(request)
+    def plan_insertion(self, *, start: Sequence[float] | None = None, constraint: RcmConstraint | None = None,
+                       approach_distance: float = 0.0, insertion_depth: float = 0.0,
+                       goal: Sequence[float] | None = None, goal_tip: Sequence[float] | None = None,
+                       planner: str = "", retract: bool = False, execute: bool = False, seed: int = 0,
+                       time_limit: float = 0.0, timeout: float = 300.0) -> PlanInsertion.Response:
+        """Insertion through the port from outside the body (retract=True: back out). Joint angles in
+        rad, distances in m; with execute=True the call returns after the motion (slow: the insertion
+        runs at the node's insertion_speed)."""
+        request = PlanInsertion.Request(approach_distance=float(approach_distance),
+                                        insertion_depth=float(insertion_depth), planner=planner,
+                                        retract=retract, execute=execute, seed=seed, time_limit=float(time_limit))
+        request.start = [float(v) for v in start] if start is not None else []
+        request.goal = [float(v) for v in goal] if goal is not None else []
+        if goal_tip is not None:
+            request.goal_tip = Point(x=float(goal_tip[0]), y=float(goal_tip[1]), z=float(goal_tip[2]))
+        if constraint is not None:
+            request.rcm = constraint_to_msg(constraint)
+        return self.call(request, timeout)
+
+    def call(self, request, timeout: float = 120.0):
+        """Send a ready-made PlanPath or PlanInsertion request."""
+        client, name = ((self._insertion_client, INSERTION_SERVICE) if isinstance(request, PlanInsertion.Request)
+                        else (self._client, SERVICE))
+        future = client.call_async(request)
         self._executor.spin_until_future_complete(future, timeout_sec=timeout)
         if not future.done():
-            self._client.remove_pending_request(future)
-            raise TimeoutError(f"{SERVICE} did not answer within {timeout:g} s")
+            client.remove_pending_request(future)
+            raise TimeoutError(f"{name} did not answer within {timeout:g} s")
         return future.result()
 
     def destroy(self) -> None:
         self._executor.shutdown()
         self.node.destroy_client(self._client)
+        self.node.destroy_client(self._insertion_client)
         if self._own_node:
             self.node.destroy_node()

@@ -2,14 +2,18 @@
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Point, Vector3
+import pinocchio as pin
+from geometry_msgs.msg import Point, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .core import RcmConstraint
+from .core import Obstacle, RcmConstraint
 
 FRAME = "world"
 NAMESPACE = "rcm_planner"
+SCENE_NAMESPACE = "rcm_planner_scene"
+PATIENT_COLOUR = (0.93, 0.72, 0.62, 0.5)   # translucent skin: the needle inside stays visible
+OBSTACLE_COLOUR = (0.55, 0.6, 0.65, 1.0)
 ARROW_LENGTH = 0.1  # m, drawn length of the port normal
 
 
@@ -33,9 +37,33 @@ def _sphere(marker_id, centre, diameter, colour, stamp) -> Marker:
     return marker
 
 
-def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None) -> MarkerArray:
-    """RCM sphere (diameter 2 x tolerance), safety sphere, port normal, start/goal tip spheres and
-    the planned tip path. Markers without data are deleted, so a new plan replaces the old one."""
+def scene_marker(marker_id: int, obstacle: Obstacle, stamp) -> Marker:
+    """A table, patient body or obstacle (capsules drawn as cylinders of their full length)."""
+    colour = PATIENT_COLOUR if obstacle.is_patient else OBSTACLE_COLOUR
+    if obstacle.kind == "box":
+        kind, scale = Marker.CUBE, obstacle.size
+    elif obstacle.kind == "ellipsoid":
+        kind, scale = Marker.SPHERE, 2 * obstacle.radii
+    elif obstacle.kind == "sphere":
+        kind, scale = Marker.SPHERE, np.full(3, 2 * obstacle.radius)
+    else:
+        length = float(np.linalg.norm(obstacle.b - obstacle.a)) + 2 * obstacle.radius
+        kind, scale = Marker.CYLINDER, np.array([2 * obstacle.radius, 2 * obstacle.radius, length])
+    marker = _marker(marker_id, kind, colour, stamp, scale=Vector3(x=float(scale[0]), y=float(scale[1]),
+                                                                  z=float(scale[2])))
+    marker.ns = SCENE_NAMESPACE
+    marker.text = obstacle.name
+    marker.pose.position = _point(obstacle.position)
+    q = pin.Quaternion(obstacle.rotation)
+    marker.pose.orientation = Quaternion(x=float(q.x), y=float(q.y), z=float(q.z), w=float(q.w))
+    return marker
+
+
+def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None,
+                 scene=()) -> MarkerArray:
+    """RCM sphere (diameter 2 x tolerance), safety sphere, port normal, start/goal tip spheres, the
+    planned tip path and the scene (namespace rcm_planner_scene: table, patient body, obstacles).
+    Markers without data are deleted, so a new plan replaces the old one."""
     markers = [_sphere(0, constraint.point, 2 * constraint.tolerance, (1.0, 0.2, 0.2, 0.9), stamp)]
     optional = {}
     if constraint.safety_radius > 0:
@@ -62,4 +90,5 @@ def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None
             gone.header.frame_id = FRAME
             gone.header.stamp = stamp
             markers.append(gone)
+    markers += [scene_marker(i, obstacle, stamp) for i, obstacle in enumerate(scene)]
     return MarkerArray(markers=markers)

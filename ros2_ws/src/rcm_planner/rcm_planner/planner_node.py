@@ -1,6 +1,8 @@
 """planner_node: the RCM plan service, a thin ROS 2 adapter around rcm_planner.core.RcmPlanner.
 
 Service  /rcm_planner/plan           rcm_msgs/srv/PlanPath
+         /rcm_planner/plan_insertion rcm_msgs/srv/PlanInsertion (approach, insertion through the port,
+                                     RCM motion; or retraction)
 Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local: the last plan)
           /rcm_planner/markers       visualization_msgs/MarkerArray (frame world, transient local)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
@@ -23,7 +25,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcm_msgs.srv import PlanPath
+from rcm_msgs.srv import PlanInsertion, PlanPath
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
@@ -31,6 +33,7 @@ from visualization_msgs.msg import MarkerArray
 
 from .conversions import constraint_from_msg, metrics_to_msg, trajectory_to_msg
 from .core import ConstraintError, ErrorCode, PlannerSettings, PlanRequest, RcmPlanner, tool_geometry
+from .core.insertion import InsertionPlanner, InsertionRequest
 from .markers import plan_markers
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -72,6 +75,7 @@ class PlannerNode(Node):
             self.declare_parameter(name, value)
         values = {name: self.get_parameter(name).value for name in _flatten("", defaults)}
         self.planner = RcmPlanner(PlannerSettings.from_dict(_nest(values)))
+        self.insertion = InsertionPlanner(self.planner)
         self.robot = self.planner.robot
         self._robot_data = self.robot.create_data()
         self._active_constraint = self.planner.default_constraint
@@ -95,10 +99,13 @@ class PlannerNode(Node):
         self.create_subscription(String, "/iiwa/trajectory_status", self._on_status, LATCHED,
                                  callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
-        self._markers_pub.publish(plan_markers(self._active_constraint, self.get_clock().now().to_msg()))
+        self.create_service(PlanInsertion, "/rcm_planner/plan_insertion", self._on_plan_insertion,
+                            callback_group=requests)
+        self._markers_pub.publish(plan_markers(self._active_constraint, self.get_clock().now().to_msg(),
+                                               scene=self.planner.problem.obstacles))
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
-            f"{self.planner.settings.default_planner}, service /rcm_planner/plan")
+            f"{self.planner.settings.default_planner}, services /rcm_planner/plan, /rcm_planner/plan_insertion")
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
@@ -141,13 +148,22 @@ class PlannerNode(Node):
 
     # -- the service ----------------------------------------------------------------------------
     def _on_plan(self, request: PlanPath.Request, response: PlanPath.Response) -> PlanPath.Response:
+        return self._answer(f"plan {request.planner or self.planner.settings.default_planner}", self._serve,
+                            request, response)
+
+    def _on_plan_insertion(self, request: PlanInsertion.Request,
+                           response: PlanInsertion.Response) -> PlanInsertion.Response:
+        return self._answer("retraction" if request.retract else "insertion", self._serve_insertion,
+                            request, response)
+
+    def _answer(self, what: str, serve, request, response):
         try:
-            self._serve(request, response)
+            serve(request, response)
         except Exception as error:   # a bug must not take the service down: report it
-            self.get_logger().error(f"plan request failed unexpectedly: {error!r}")
+            self.get_logger().error(f"{what} request failed unexpectedly: {error!r}")
             response.success, response.error_code = False, int(ErrorCode.INVALID_REQUEST)
             response.message = f"internal error: {error!r}"
-        summary = f"plan {request.planner or self.planner.settings.default_planner}: {response.message}"
+        summary = f"{what}: {response.message}"
         # rclpy ties a severity to each logging call site: one call per severity.
         if response.success:
             self.get_logger().info(summary)
@@ -158,7 +174,8 @@ class PlannerNode(Node):
     def _fail(self, response, code: ErrorCode, message: str) -> None:
         response.success, response.error_code, response.message = False, int(code), message
 
-    def _serve(self, request: PlanPath.Request, response: PlanPath.Response) -> None:
+    def _inputs(self, request, response):
+        """The request's constraint, start and goal tip, or None after filling in the failure."""
         try:
             constraint = constraint_from_msg(request.rcm)
         except ConstraintError as error:
@@ -170,11 +187,36 @@ class PlannerNode(Node):
                 return self._fail(response, ErrorCode.NO_JOINT_STATE, f"start is empty and {why}")
         tip = request.goal_tip
         goal_tip = None if len(request.goal) or (tip.x, tip.y, tip.z) == (0.0, 0.0, 0.0) else [tip.x, tip.y, tip.z]
+        return constraint, start, goal_tip
+
+    def _serve(self, request: PlanPath.Request, response: PlanPath.Response) -> None:
+        if (inputs := self._inputs(request, response)) is None:
+            return
+        constraint, start, goal_tip = inputs
         result = self.planner.plan(PlanRequest(
             planner=request.planner, start=start, goal=np.array(request.goal) if len(request.goal) else None,
             goal_tip=goal_tip, constraint=constraint, max_iterations=request.max_iterations,
             step_size=request.step_size, goal_tolerance=request.goal_tolerance, time_limit=request.time_limit,
             seed=request.seed))
+        self._respond(request, response, result, constraint)
+
+    def _serve_insertion(self, request: PlanInsertion.Request, response: PlanInsertion.Response) -> None:
+        if (inputs := self._inputs(request, response)) is None:
+            return
+        constraint, start, goal_tip = inputs
+        result = self.insertion.plan(InsertionRequest(
+            start=start, constraint=constraint, approach_distance=request.approach_distance,
+            insertion_depth=request.insertion_depth, goal=np.array(request.goal) if len(request.goal) else None,
+            goal_tip=goal_tip, planner=request.planner, retract=request.retract, seed=request.seed,
+            time_limit=request.time_limit))
+        response.port_crossing_time = -1.0
+        if result.success:
+            response.phase_names, response.phase_starts = list(result.phase_names), list(result.phase_starts)
+            response.port_crossing_time = result.port_crossing_time
+        self._respond(request, response, result, constraint)
+
+    def _respond(self, request, response, result, constraint) -> None:
+        """Fill the response of a plan or insertion result; publish and execute a successful plan."""
         response.metrics = metrics_to_msg(result.metrics)
         if not result.success:
             return self._fail(response, result.code, result.message)
@@ -182,21 +224,22 @@ class PlannerNode(Node):
         trajectory.header.stamp = self.get_clock().now().to_msg()
         response.trajectory = trajectory
         response.success, response.error_code, response.message = True, int(ErrorCode.SUCCESS), result.message
-        self._publish_plan(result, trajectory, constraint or self.planner.default_constraint)
+        self._publish_plan(result.trajectory, trajectory, self.planner.request_constraint(constraint))
         if request.execute:
             executed, message = self._execute(trajectory, result.trajectory.duration)
             response.message += f"; {message}"
             if not executed:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
 
-    def _publish_plan(self, result, trajectory: JointTrajectory, constraint) -> None:
+    def _publish_plan(self, timed, trajectory: JointTrajectory, constraint) -> None:
         with self._state_lock:
             self._active_constraint = constraint
         data = self.robot.create_data()
-        tips = np.array([data.tool(q)[1] for q in result.trajectory.positions])
+        tips = np.array([data.tool(q)[1] for q in timed.positions])
         self._trajectory_pub.publish(trajectory)
         self._markers_pub.publish(plan_markers(constraint, trajectory.header.stamp, start_tip=tips[0],
-                                               goal_tip=data.tool(result.goal)[1], tip_path=tips))
+                                               goal_tip=tips[-1], tip_path=tips,
+                                               scene=self.planner.problem.obstacles))
 
     def _execute(self, trajectory: JointTrajectory, duration: float) -> tuple[bool, str]:
         """Send to the controller and, when it reports status, wait for the outcome."""

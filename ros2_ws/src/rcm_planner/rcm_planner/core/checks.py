@@ -16,27 +16,40 @@ import numpy as np
 import pinocchio as pin
 import coal
 
-from .constraint import RcmConstraint, tool_geometry
-from .obstacles import Obstacle
+from .constraint import ConstraintError, RcmConstraint, tool_geometry
+from .obstacles import Obstacle, patient_body, port_violation
 from .robot import RobotModel
 
 EDGE_MODES = ("dense", "nodes_only")
+# Where the needle is, which decides the checks between it and the patient body:
+#   through_port  under the RCM (the plan service): RCM rows on; the needle may be inside the patient
+#                 body, having entered within the RCM tolerance of the port, its tip inside
+#   outside       free space before insertion / after retraction: no RCM rows; the needle must clear
+#                 the patient body like every other link
+#   on_axis       insertion and retraction: no RCM rows and no needle/patient check; the caller keeps
+#                 the needle on the insertion axis through the port (core.insertion)
+NEEDLE_MODES = ("through_port", "outside", "on_axis")
+# The entry point's rate bound grows as 1 / cos(angle to the surface normal): capped, never grazing.
+MAX_ENTRY_ANGLE = math.radians(85.0)
 MEASURE_CACHE_SIZE = 4096   # configurations per thread
 
 
 @dataclass(frozen=True)
 class CheckSettings:
-    """Which checks are on. The RCM distance check is always on."""
+    """Which checks are on. The RCM distance check is on whenever the needle is through the port."""
     orientation: bool = True
     safety_radius: bool = True
     self_collision: bool = True
     joint_limits: bool = True
     obstacles: bool = True
     edges: str = "dense"          # "dense": certified along every edge; "nodes_only": the seed's way
+    needle: str = "through_port"  # see NEEDLE_MODES
 
     def __post_init__(self):
         if self.edges not in EDGE_MODES:
             raise ValueError(f"checks.edges must be one of {EDGE_MODES}, got {self.edges!r}")
+        if self.needle not in NEEDLE_MODES:
+            raise ValueError(f"checks.needle must be one of {NEEDLE_MODES}, got {self.needle!r}")
 
     @classmethod
     def from_dict(cls, values: dict) -> "CheckSettings":
@@ -65,7 +78,9 @@ class CheckValue:
                        "orientation": "< 0 (tool axis . outward normal)",
                        "max_tilt": f"<= {self.limit:.6g}{unit}", "safety_tip": f"<= {self.limit:.6g}{unit}",
                        "safety_base": f">= {self.limit:.6g}{unit}",
-                       "joint_limits": f"within +-{abs(self.limit):.6g}{unit}"}.get(self.name, f">= 0{unit}")
+                       "joint_limits": f"within +-{abs(self.limit):.6g}{unit}",
+                       "tip_in_body": "< 1 (the body's gauge at the tip: 1 = its surface)",
+                       "port_crossing": f"<= {self.limit:.6g}{unit} (where the needle enters the body, from the port)"}.get(self.name, f">= 0{unit}")
         text = f"{self.name}: {self.value:.6g}{unit} (must be {requirement})"
         return f"{text} [{self.detail}]" if self.detail else text
 
@@ -109,7 +124,11 @@ class ValidityChecker:
         self.constraint = constraint
         self.settings = settings
         self.obstacles = tuple(obstacles)
+        self.patient = patient_body(self.obstacles) if settings.obstacles else None
         self.min_edge_step = min_edge_step   # fraction of the edge
+        if self.patient is not None and settings.needle == "through_port":
+            if violation := port_violation(self.patient, constraint):
+                raise ConstraintError(violation)
         self._local = threading.local()
         self._build_rows()
         self._build_collision_model()
@@ -123,19 +142,29 @@ class ValidityChecker:
         tip = robot.tool_motion_weights("tip")
         turn = robot.tool_rotation_weights()
         reach = robot.tool_length + c.tolerance
-        rows = [("rcm", "m", c.tolerance, segment),
-                # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
-                ("rcm_between", "", 1.0, base + reach * turn)]
-        if s.orientation and c.has_orientation:
+        if s.needle != "through_port":
+            rows = []
+        else:
+            rows = [("rcm", "m", c.tolerance, segment),
+                    # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
+                    ("rcm_between", "", 1.0, base + reach * turn)]
+        if rows and s.orientation and c.has_orientation:
             rows.append(("orientation", "", 0.0, turn))
             if c.max_tilt > 0.0:
                 rows.append(("max_tilt", "rad", c.max_tilt, turn))
-        if s.safety_radius and c.safety_radius > 0.0:
+        if rows and s.safety_radius and c.safety_radius > 0.0:
             rows += [("safety_tip", "m", c.safety_radius, tip), ("safety_base", "m", c.safety_radius, base)]
+        if rows and self.patient is not None:
+            # The entry point slides along the surface by at most (1 + 1 / cos angle) times the motion
+            # of the needle's points (a moving line cut by a plane); the angle to the surface normal is
+            # at most max_tilt plus the normal's turn within the tolerance around the port.
+            angle = min(c.max_tilt + c.tolerance * self.patient.max_curvature, MAX_ENTRY_ANGLE)
+            rows += [("tip_in_body", "", 1.0, tip * self.patient.depth_rate),
+                     ("port_crossing", "m", c.tolerance, segment * (1.0 + 1.0 / math.cos(angle)))]
         self._row_names = tuple(r[0] for r in rows)
         self._row_units = tuple(r[1] for r in rows)
         self._row_limits = tuple(r[2] for r in rows)
-        self._row_weights = np.array([r[3] for r in rows])
+        self._row_weights = np.array([r[3] for r in rows]).reshape(len(rows), robot.nq)
 
     def _build_collision_model(self) -> None:
         robot, s = self.robot, self.settings
@@ -160,6 +189,8 @@ class ValidityChecker:
                 shape, pose = obstacle.geometry()
                 index = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, pose, shape))
                 for capsule, capsule_index in zip(capsules, indices):
+                    if obstacle.is_patient and capsule.name == robot.shaft.name and s.needle != "outside":
+                        continue   # the needle's relation to the body: port rows or the insertion axis
                     pairs.append((index, capsule_index))
                     weights.append(robot.motion_weights(capsule.joint, capsule.ends))
                     kinds.append("obstacles")
@@ -210,12 +241,14 @@ class ValidityChecker:
         robot, c = self.robot, self.constraint
         data = local.data
         pin.forwardKinematics(robot.model, data, q)
-        base = pin.updateFramePlacement(robot.model, data, robot.flange_frame).translation
-        tip = pin.updateFramePlacement(robot.model, data, robot.tip_frame).translation
-        g = tool_geometry(base, tip, c.point)
-        values, margins = [g.rcm_distance, g.foot], [c.tolerance - g.rcm_distance,
-                                                     robot.tool_length * min(g.foot, 1.0 - g.foot)]
         names = self._row_names
+        values, margins = [], []
+        if names:
+            base = pin.updateFramePlacement(robot.model, data, robot.flange_frame).translation
+            tip = pin.updateFramePlacement(robot.model, data, robot.tip_frame).translation
+            g = tool_geometry(base, tip, c.point)
+            values += [g.rcm_distance, g.foot]
+            margins += [c.tolerance - g.rcm_distance, robot.tool_length * min(g.foot, 1.0 - g.foot)]
         if "orientation" in names:
             cos_inward = -float(g.axis @ c.outward_normal)
             values.append(-cos_inward)
@@ -227,6 +260,12 @@ class ValidityChecker:
         if "safety_tip" in names:
             values += [g.tip_distance, g.base_distance]
             margins += [c.safety_radius - g.tip_distance, g.base_distance - c.safety_radius]
+        if "tip_in_body" in names:
+            gauge = self.patient.depth_value(tip)
+            entry = self.patient.entry(base, tip)
+            crossing = math.inf if entry is None else float(np.linalg.norm(entry - c.point))
+            values += [gauge, crossing]
+            margins += [1.0 - gauge, c.tolerance - crossing if entry is not None else -c.tolerance]
         if self._pair_names:
             pin.updateGeometryPlacements(robot.model, data, self._geom, local.geom_data)
             pin.computeDistances(self._geom, local.geom_data)

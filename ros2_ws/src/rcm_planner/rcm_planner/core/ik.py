@@ -19,7 +19,7 @@ class TipIkResult:
     reason: str = ""
 
 
-def _tip_residual_jacobian(data: RobotData, q: np.ndarray, target: np.ndarray, point: np.ndarray):
+def tip_residual_jacobian(data: RobotData, q: np.ndarray, target: np.ndarray, point: np.ndarray):
     rcm, rcm_jacobian = rcm_residual_jacobian(data, q, point)   # also updates data at q
     jacobian = data.flange_jacobian()
     tip = data.tip_position()
@@ -48,7 +48,7 @@ def solve_tip_ik(checker: ValidityChecker, target, seeds, rng: np.random.Generat
     for q in candidates:
         q = np.clip(q, robot.lower, robot.upper)
         for _ in range(max_iterations):
-            residual, jacobian = _tip_residual_jacobian(data, q, target, point)
+            residual, jacobian = tip_residual_jacobian(data, q, target, point)
             error = float(np.linalg.norm(residual))
             if error <= tolerance:
                 break

@@ -51,13 +51,18 @@ def max_rcm_error(robot_data: RobotData, path: np.ndarray, point: np.ndarray,
 
 
 def path_metrics(robot_data: RobotData, path, goal, point, *, planning_time: float, iterations: int,
-                 nodes: int, time_to_first_solution: float = math.nan) -> PlanMetrics:
+                 nodes: int, time_to_first_solution: float = math.nan,
+                 through_port: tuple[int, int] | None = None) -> PlanMetrics:
+    """through_port: the waypoints [first, last) where the needle is through the port (insertion and
+    retraction plans); the RCM error counts there only. None: the whole path."""
     path = np.asarray(path, dtype=float)
+    first, last = through_port or (0, len(path))
     if len(path) == 0:
         return PlanMetrics(planning_time, iterations, nodes, 0.0, math.nan, math.nan, 0,
                            time_to_first_solution)
     return PlanMetrics(planning_time=planning_time, iterations=iterations, nodes=nodes,
                        path_length=path_length(path),
                        distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
-                       max_rcm_error=max_rcm_error(robot_data, path, point), waypoints=len(path),
+                       max_rcm_error=max_rcm_error(robot_data, path[first:last], point) if last > first
+                       else math.nan, waypoints=len(path),
                        time_to_first_solution=time_to_first_solution)

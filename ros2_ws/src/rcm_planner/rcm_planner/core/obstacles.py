@@ -1,71 +1,137 @@
-"""Environment obstacles (spheres, boxes, capsules) fixed in the robot base frame."""
+"""Environment obstacles and the patient body, fixed in the robot base frame.
+
+The shapes and their file format belong to the scene (iiwa_sim.scene: the simulator draws the same
+file); this module adds what planning needs: coal collision geometry and, for the patient body, the
+closed-form quantities of the port checks (is a point inside, where does a line enter).
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import coal
 import numpy as np
 import pinocchio as pin
 
+from iiwa_sim.scene import SceneError as ObstacleError, Shape, parse_shapes
 
-class ObstacleError(ValueError):
-    """An obstacle description is malformed; the message names the field."""
+__all__ = ["Obstacle", "ObstacleError", "parse_obstacles", "patient_body", "port_violation"]
 
 
-@dataclass(frozen=True)
-class Obstacle:
-    """kind: sphere (center, radius) | box (center, size = full edge lengths, rpy) |
-    capsule (a, b, radius). All in metres / radians, base frame."""
-    name: str
-    kind: str
-    center: np.ndarray = None
-    radius: float = 0.0
-    size: np.ndarray = None
-    rpy: np.ndarray = None
-    a: np.ndarray = None
-    b: np.ndarray = None
+class Obstacle(Shape):
+    """A scene shape with its collision geometry (see iiwa_sim.scene.Shape for the fields)."""
 
-    @classmethod
-    def from_dict(cls, values: dict, index: int = 0) -> "Obstacle":
-        kind = values.get("type")
-        name = values.get("name", f"obstacle_{index}")
-
-        def vec(key):
-            if key not in values:
-                raise ObstacleError(f"{name}: {kind} needs '{key}'")
-            array = np.asarray(values[key], dtype=float).reshape(-1)
-            if array.shape != (3,) or not np.all(np.isfinite(array)):
-                raise ObstacleError(f"{name}.{key} must be 3 finite numbers, got {values[key]}")
-            return array
-
-        def positive(key):
-            value = float(values.get(key, 0.0))
-            if not value > 0.0:
-                raise ObstacleError(f"{name}.{key} must be positive, got {value}")
-            return value
-
-        if kind == "sphere":
-            return cls(name, kind, center=vec("center"), radius=positive("radius"))
-        if kind == "box":
-            size = vec("size")
-            if np.any(size <= 0):
-                raise ObstacleError(f"{name}.size must be positive, got {size.tolist()}")
-            rpy = vec("rpy") if "rpy" in values else np.zeros(3)
-            return cls(name, kind, center=vec("center"), size=size, rpy=rpy)
-        if kind == "capsule":
-            return cls(name, kind, a=vec("a"), b=vec("b"), radius=positive("radius"))
-        raise ObstacleError(f"{name}: type must be sphere, box or capsule, got {kind!r}")
+    @property
+    def is_patient(self) -> bool:
+        return self.role == "patient"
 
     def geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
         """The coal shape and its pose in the base frame."""
+        pose = pin.SE3(self.rotation, self.position)
         if self.kind == "sphere":
-            return coal.Sphere(self.radius), pin.SE3(np.eye(3), self.center)
+            return coal.Sphere(self.radius), pose
         if self.kind == "box":
-            return coal.Box(*self.size), pin.SE3(pin.rpy.rpyToMatrix(self.rpy), self.center)
-        along = self.b - self.a
-        length = float(np.linalg.norm(along))
-        rotation = np.eye(3)
-        if length > 0.0:
-            # Any rotation taking z onto the capsule axis.
-            rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), along / length).matrix()
-        return coal.Capsule(self.radius, length), pin.SE3(rotation, (self.a + self.b) / 2)
+            return coal.Box(*self.size), pose
+        if self.kind == "ellipsoid":
+            return coal.Ellipsoid(*self.radii), pose
+        return coal.Capsule(self.radius, float(np.linalg.norm(self.b - self.a))), pose
+
+    # -- the patient body (convex: sphere, ellipsoid, box) ------------------------------------
+    def _half_extents(self) -> np.ndarray:
+        return {"sphere": lambda: np.full(3, self.radius), "ellipsoid": lambda: self.radii,
+                "box": lambda: self.size / 2}[self.kind]()
+
+    def _local(self, x: np.ndarray) -> np.ndarray:
+        """x in the body's frame, scaled so that the surface is the unit sphere (or cube)."""
+        return (self.rotation.T @ (np.asarray(x, dtype=float) - self.center)) / self._half_extents()
+
+    def depth_value(self, x) -> float:
+        """The body's gauge at x: < 1 inside, 1 on the surface, > 1 outside. Changes by at most
+        `depth_rate` per metre that x moves."""
+        local = self._local(x)
+        return float(np.max(np.abs(local)) if self.kind == "box" else math.sqrt(local @ local))
+
+    @property
+    def depth_rate(self) -> float:
+        return 1.0 / float(np.min(self._half_extents()))
+
+    @property
+    def max_curvature(self) -> float:
+        """Upper bound of the surface's curvature [1/m] (0 on a box's faces)."""
+        extents = self._half_extents()
+        return 0.0 if self.kind == "box" else float(np.max(extents) / np.min(extents) ** 2)
+
+    def surface_normal(self, x) -> np.ndarray:
+        """Unit outward normal of the gauge's level surface through x (for a box: of the face
+        nearest in the gauge)."""
+        local = self._local(x)
+        extents = self._half_extents()
+        if self.kind == "box":
+            axis = int(np.argmax(np.abs(local)))
+            gradient = np.zeros(3)
+            gradient[axis] = math.copysign(1.0, local[axis]) / extents[axis]
+        else:
+            gradient = local / extents
+        normal = self.rotation @ gradient
+        return normal / np.linalg.norm(normal)
+
+    def entry(self, base, tip) -> np.ndarray | None:
+        """Where the segment base -> tip first enters the body, or None if it does not."""
+        origin, direction = self._local(base), self._local(tip) - self._local(base)
+        if self.kind == "box":
+            low, high = 0.0, 1.0
+            for o, d in zip(origin, direction):
+                if abs(d) < 1e-15:
+                    if abs(o) > 1.0:
+                        return None
+                    continue
+                t0, t1 = sorted(((-1.0 - o) / d, (1.0 - o) / d))
+                low, high = max(low, t0), min(high, t1)
+                if low > high:
+                    return None
+            t = low
+        else:
+            a, b, c = direction @ direction, 2.0 * origin @ direction, origin @ origin - 1.0
+            if c <= 0.0:
+                return np.asarray(base, dtype=float).copy()   # the base is inside already
+            discriminant = b * b - 4.0 * a * c
+            if a == 0.0 or discriminant < 0.0:
+                return None
+            t = (-b - math.sqrt(discriminant)) / (2.0 * a)
+            if not 0.0 <= t <= 1.0:
+                return None
+        base = np.asarray(base, dtype=float)
+        return base + t * (np.asarray(tip, dtype=float) - base)
+
+
+def parse_obstacles(entries, where: str = "scene") -> tuple[Obstacle, ...]:
+    """Obstacles from the `obstacles` list of a problem or scene file (raises ObstacleError)."""
+    return tuple(Obstacle(**shape.__dict__) for shape in parse_shapes(entries, where))
+
+
+def patient_body(obstacles) -> Obstacle | None:
+    return next((o for o in obstacles if o.is_patient), None)
+
+
+PORT_ON_SURFACE = 1e-3              # m: how far off the patient body's surface a port may lie
+PORT_NORMAL_ANGLE = math.radians(5.0)  # max angle between the port's outward normal and the surface's
+
+
+def port_violation(body: Obstacle, constraint) -> str:
+    """Why the RCM port does not sit on the patient body as the port checks need, or ""."""
+    extent = float(np.max(body._half_extents()))
+    off = abs(body.depth_value(constraint.point) - 1.0) * extent
+    where = f"rcm.point {np.round(constraint.point, 4).tolist()} m"
+    if off > PORT_ON_SURFACE:
+        return (f"{where} is not on the surface of the patient body {body.name!r} (about {off * 1e3:.0f} mm "
+                f"off; at most {PORT_ON_SURFACE * 1e3:g} mm)")
+    if not constraint.has_orientation:
+        return f"rcm.outward_normal is zero: with the patient body {body.name!r} the port needs its normal"
+    surface = body.surface_normal(constraint.point)
+    angle = math.acos(max(-1.0, min(1.0, float(surface @ constraint.outward_normal))))
+    if angle > PORT_NORMAL_ANGLE:
+        return (f"rcm.outward_normal is {math.degrees(angle):.1f} deg from the surface normal of {body.name!r} "
+                f"at the port {np.round(surface, 4).tolist()} (at most {math.degrees(PORT_NORMAL_ANGLE):g} deg)")
+    if constraint.max_tilt <= 0.0:
+        return (f"rcm.max_tilt is 0: with the patient body {body.name!r} it must be positive (the needle "
+                "must not graze the body surface at the port)")
+    return ""

@@ -17,6 +17,7 @@ from .checks import ValidityChecker
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
+from .obstacles import Obstacle, patient_body, port_violation
 from .planners import PLANNERS, ConstrainedSpace, PlanningTask, SearchResult
 from .postprocess import TimeParameterizationError, TimedTrajectory, densify, shortcut, time_parameterize
 from .problem import Problem, config_dir, load_problem
@@ -24,7 +25,7 @@ from .robot import RobotModel
 
 
 class ErrorCode(IntEnum):
-    """Same numbers as rcm_msgs/srv/PlanPath's response constants."""
+    """Same numbers as the response constants of rcm_msgs/srv/PlanPath and PlanInsertion."""
     SUCCESS = 0
     INVALID_REQUEST = 1
     INVALID_START = 2
@@ -33,6 +34,7 @@ class ErrorCode(IntEnum):
     NO_SOLUTION = 5
     NO_JOINT_STATE = 6
     EXECUTION_FAILED = 7
+    PORT_UNREACHABLE = 8   # PlanInsertion only
 
 
 class PlanError(Exception):
@@ -64,6 +66,12 @@ class PlannerSettings:
     trajectory_period: float = 0.02
     shortcut_attempts: int = 60
     densify_gap: float = 0.05
+    # Insertion / retraction (plan_insertion): defaults of the request fields, and the straight phase.
+    approach_distance: float = 0.05     # m: tip stops this far outside the port before insertion
+    insertion_depth: float = 0.10       # m: tip depth past the port
+    insertion_speed: float = 0.005      # m/s: tip speed along the insertion axis
+    insertion_acceleration: float = 0.02  # m/s^2 of the tip
+    insertion_step: float = 0.001       # m of tip travel between solved configurations
     checks: dict = field(default_factory=dict)
     planners: dict = field(default_factory=dict)
 
@@ -172,8 +180,37 @@ class RcmPlanner:
     def default_constraint(self) -> RcmConstraint:
         return self.problem.constraint
 
-    def _checker(self, constraint: RcmConstraint) -> ValidityChecker:
-        return ValidityChecker(self.robot, constraint, self.checks, self.problem.obstacles)
+    @property
+    def patient(self) -> Obstacle | None:
+        """The patient body of the scene (None when there is none or obstacles are off)."""
+        return patient_body(self.problem.obstacles) if self.checks.obstacles else None
+
+    def request_constraint(self, constraint: RcmConstraint | None) -> RcmConstraint:
+        """A request's constraint (None = the default), checked against the robot and the scene: on a
+        patient body, a zero outward normal means the body's surface normal at the port (and a zero
+        max_tilt then the default constraint's)."""
+        if constraint is None:
+            return self.default_constraint
+        if violation := _base_violation(self.robot, constraint.point):
+            raise PlanError(ErrorCode.INVALID_REQUEST, violation)
+        body = self.patient
+        if body is not None:
+            if not constraint.has_orientation:
+                constraint = replace(constraint, outward_normal=body.surface_normal(constraint.point),
+                                     max_tilt=constraint.max_tilt or self.default_constraint.max_tilt)
+            if violation := port_violation(body, constraint):
+                raise PlanError(ErrorCode.INVALID_REQUEST, violation)
+        return constraint
+
+    def checker(self, constraint: RcmConstraint | None = None, needle: str = "through_port") -> ValidityChecker:
+        """The checks of the scene for `constraint` (None = the default) with the needle in the given
+        mode (checks.NEEDLE_MODES)."""
+        if constraint is None and needle == "through_port":
+            return self._default_checker
+        return self._checker(constraint or self.default_constraint, needle)
+
+    def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
+        return ValidityChecker(self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles)
 
     def planner_settings(self, name: str) -> dict:
         merged = dict(self.problem.planner_settings) if name != "rrt_connect" else {}
@@ -194,9 +231,7 @@ class RcmPlanner:
             raise PlanError(ErrorCode.UNKNOWN_PLANNER,
                             f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
         settings = self.planner_settings(name)
-        constraint = request.constraint or self.default_constraint
-        if request.constraint is not None and (violation := _base_violation(robot, constraint.point)):
-            raise PlanError(ErrorCode.INVALID_REQUEST, violation)
+        constraint = self.request_constraint(request.constraint)
         checker = self._default_checker if request.constraint is None else self._checker(constraint)
         if request.start is None:
             raise PlanError(ErrorCode.NO_JOINT_STATE, "no start given and no current joint state")
@@ -217,33 +252,48 @@ class RcmPlanner:
         goal = self._goal(request, checker, start, request.seed)
 
         space = ConstrainedSpace(checker, projection=bool(settings.get("projection", name == "rrt_connect")))
-        search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
         task = PlanningTask(start=start, goal=goal, goal_tolerance=goal_tolerance, max_iterations=max_iterations,
-                            time_limit=search_limit, step_size=step, seed=request.seed)
-        planner = PLANNERS[name](space, task, settings)
-        search = planner.solve()
-        search_time = time.perf_counter() - started
-        if not search.solved:
-            reason = "time_limit" if search.stopped_by == "time_limit" else "max_iterations"
-            limit = f"{time_limit:g} s" if reason == "time_limit" else f"{max_iterations} iterations"
-            raise PlanError(ErrorCode.NO_SOLUTION,
-                            f"{name} found no path within {reason} ({limit}); closest approach to the "
-                            f"goal {search.best_distance:.4g} rad (goal_tolerance {goal_tolerance:g} rad)")
-        path = shortcut(space, search.path, planner.rng, attempts=self.settings.shortcut_attempts, step=step,
-                        deadline=started + SHORTCUT_SHARE * time_limit)
-        path = densify(space, path, self.settings.densify_gap)
-        try:
-            trajectory = time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
-                                           np.full(robot.nq, self.settings.acceleration_limit),
-                                           self.settings.trajectory_period)
-        except TimeParameterizationError as error:
-            raise PlanError(ErrorCode.NO_SOLUTION, f"{name} found a path but timing it failed: {error}") from error
+                            time_limit=time_limit, step_size=step, seed=request.seed)
+        trajectory, search, search_time = self.search_and_time(name, space, task, settings, started)
         metrics = path_metrics(robot.create_data(), trajectory.positions, goal, constraint.point,
                                planning_time=time.perf_counter() - started, iterations=search.iterations,
                                nodes=search.nodes, time_to_first_solution=search.time_to_first_solution)
         message = (f"{name}: {len(trajectory.times)} points over {trajectory.duration:.2f} s, path "
                    f"{metrics.path_length:.3f} rad, max RCM error {metrics.max_rcm_error * 1e3:.3f} mm")
         return PlanResult(True, ErrorCode.SUCCESS, message, trajectory, metrics, name, goal, search, search_time)
+
+    def search_and_time(self, name: str, space: ConstrainedSpace, task: PlanningTask, settings: dict,
+                        started: float, what: str = "") -> tuple[TimedTrajectory, SearchResult, float]:
+        """Search, shortcut, densify and time a path for `task` (its time_limit counts from `started`,
+        shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and its time."""
+        time_limit = task.time_limit
+        search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
+        planner = PLANNERS[name](space, replace(task, time_limit=search_limit), settings)
+        search = planner.solve()
+        search_time = time.perf_counter() - started
+        what = f"{what}: " if what else ""
+        if not search.solved:
+            reason = "time_limit" if search.stopped_by == "time_limit" else "max_iterations"
+            limit = f"{time_limit:g} s" if reason == "time_limit" else f"{task.max_iterations} iterations"
+            raise PlanError(ErrorCode.NO_SOLUTION,
+                            f"{what}{name} found no path within {reason} ({limit}); closest approach to the "
+                            f"goal {search.best_distance:.4g} rad (goal_tolerance {task.goal_tolerance:g} rad)")
+        step = planner.step
+        path = shortcut(space, search.path, planner.rng, attempts=self.settings.shortcut_attempts, step=step,
+                        deadline=started + SHORTCUT_SHARE * time_limit)
+        path = densify(space, path, self.settings.densify_gap)
+        try:
+            trajectory = self.time_path(space, path)
+        except TimeParameterizationError as error:
+            raise PlanError(ErrorCode.NO_SOLUTION, f"{what}{name} found a path but timing it failed: {error}") from error
+        return trajectory, search, search_time
+
+    def time_path(self, space: ConstrainedSpace, path: np.ndarray, **tip_limits) -> TimedTrajectory:
+        """time_parameterize with the node's velocity / acceleration limits and period."""
+        robot = self.robot
+        return time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
+                                 np.full(robot.nq, self.settings.acceleration_limit),
+                                 self.settings.trajectory_period, **tip_limits)
 
     def _goal(self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray, seed: int) -> np.ndarray:
         robot = self.robot

@@ -92,7 +92,9 @@ class TimeParameterizationError(RuntimeError):
 
 def _toppra(path: np.ndarray, velocity_limit: np.ndarray, acceleration_limit: np.ndarray):
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    geometric = toppra.SplineInterpolator(arc / arc[-1], path, bc_type="clamped")
+    # Parameterized by arc length (unit-norm path derivative): with a normalized parameter toppra
+    # finds no solution for edges shorter than about 1 mrad.
+    geometric = toppra.SplineInterpolator(arc, path, bc_type="clamped")
     algorithm = toppra.algorithm.TOPPRA(
         [toppra.constraint.JointVelocityConstraint(np.column_stack([-velocity_limit, velocity_limit])),
          toppra.constraint.JointAccelerationConstraint(
@@ -104,39 +106,65 @@ def _toppra(path: np.ndarray, velocity_limit: np.ndarray, acceleration_limit: np
     return trajectory
 
 
-def _sample(trajectory, period: float, t0: float = 0.0) -> TimedTrajectory:
+def _sample(trajectory, period: float, t0: float = 0.0, joints: int | None = None) -> TimedTrajectory:
+    """Points every `period` s; the first `joints` coordinates only (the rest are timing aids)."""
     count = max(2, math.ceil(trajectory.duration / period) + 1)
     times = np.linspace(0.0, trajectory.duration, count)
-    return TimedTrajectory(times + t0, trajectory(times), trajectory(times, 1))
+    return TimedTrajectory(times + t0, trajectory(times)[:, :joints], trajectory(times, 1)[:, :joints])
 
 
 def time_parameterize(space: ConstrainedSpace, path: np.ndarray, velocity_limit: np.ndarray,
-                      acceleration_limit: np.ndarray, period: float) -> TimedTrajectory:
+                      acceleration_limit: np.ndarray, period: float, *, tip_speed: float = 0.0,
+                      tip_acceleration: float = 0.05) -> TimedTrajectory:
     """Time-optimal timing of the path within the limits, sampled every `period` s.
 
     First a smooth (clamped cubic spline) path through the waypoints; its sampled points are
     certified edge by edge. If the spline strays outside a check between waypoints, every straight
     edge is timed on its own from rest to rest instead: slower, but exactly the certified path.
+    tip_speed > 0 [m/s] (with tip_acceleration [m/s^2]) also limits the needle tip's speed along the
+    path: the tip's arc length rides along as an extra coordinate with those limits.
     """
     path = np.asarray(path, dtype=float)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12])
     path = path[keep]
     if len(path) < 2:
         return TimedTrajectory(np.array([0.0]), path[:1].copy(), np.zeros_like(path[:1]))
+    joints = path.shape[1]
+    if tip_speed > 0.0:
+        data = space.data
+        tips = np.array([data.tool(q)[1] for q in path])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tips, axis=0), axis=1))])
+        path = np.column_stack([path, arc])
+        velocity_limit = np.append(velocity_limit, tip_speed)
+        acceleration_limit = np.append(acceleration_limit, tip_acceleration)
     try:
-        smooth = _sample(_toppra(path, velocity_limit, acceleration_limit), period)
+        smooth = _sample(_toppra(path, velocity_limit, acceleration_limit), period, joints=joints)
     except TimeParameterizationError:   # toppra can fail on the spline: the edges one by one below
         smooth = None
     checker = space.checker
     if smooth is not None and all(checker.check_edge(a, b).ok
                                   for a, b in zip(smooth.positions[:-1], smooth.positions[1:])):
-        return smooth
+        return _within_tip_speed(space, smooth, tip_speed)
     pieces, t0 = [], 0.0
     for q0, q1 in zip(path[:-1], path[1:]):
-        piece = _sample(_toppra(np.array([q0, q1]), velocity_limit, acceleration_limit), period, t0)
+        piece = _sample(_toppra(np.array([q0, q1]), velocity_limit, acceleration_limit), period, t0, joints)
         pieces.append(piece if not pieces else TimedTrajectory(piece.times[1:], piece.positions[1:],
                                                                piece.velocities[1:]))
         t0 = piece.duration
-    return TimedTrajectory(np.concatenate([p.times for p in pieces]),
-                           np.vstack([p.positions for p in pieces]),
-                           np.vstack([p.velocities for p in pieces]))
+    return _within_tip_speed(space, TimedTrajectory(np.concatenate([p.times for p in pieces]),
+                                                    np.vstack([p.positions for p in pieces]),
+                                                    np.vstack([p.velocities for p in pieces])), tip_speed)
+
+
+def _within_tip_speed(space: ConstrainedSpace, trajectory: TimedTrajectory, tip_speed: float) -> TimedTrajectory:
+    """Slow the whole trajectory down uniformly if the tip's speed between its points (what the
+    controller's linear interpolation executes) exceeds tip_speed: the arc-length coordinate's
+    spline bounds it only approximately near the ends."""
+    if tip_speed <= 0.0 or len(trajectory.times) < 2:
+        return trajectory
+    tips = np.array([space.data.tool(q)[1] for q in trajectory.positions])
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(trajectory.times)
+    factor = float(speed.max()) / tip_speed
+    if factor <= 1.0:
+        return trajectory
+    return TimedTrajectory(trajectory.times * factor, trajectory.positions, trajectory.velocities / factor)

@@ -11,7 +11,7 @@ import yaml
 
 from .checks import CheckSettings
 from .constraint import RcmConstraint
-from .obstacles import Obstacle
+from .obstacles import Obstacle, parse_obstacles
 
 
 class ProblemError(ValueError):
@@ -44,6 +44,7 @@ class Problem:
     max_iterations: int = 300
     planner_settings: dict = field(default_factory=dict)
     obstacles: tuple[Obstacle, ...] = ()
+    home: np.ndarray | None = None       # rad: a pose with the needle outside the body (insertion demos)
 
 
 def _configuration(section: dict, where: str) -> tuple[np.ndarray, np.ndarray | None]:
@@ -71,7 +72,8 @@ def load_problem(name_or_path: str | os.PathLike) -> Problem:
         goal, goal_raw = _configuration(data.get("goal"), f"{path.name}: goal")
         constraint = RcmConstraint.from_dict(data["rcm"])
         checks = CheckSettings.from_dict(data.get("checks", {}))
-        obstacles = tuple(Obstacle.from_dict(o, i) for i, o in enumerate(data.get("obstacles") or []))
+        obstacles = parse_obstacles(data.get("obstacles") or [], path.name)
+        home = _configuration(data["home"], f"{path.name}: home")[0] if "home" in data else None
         goal_tolerance = float(data.get("goal_tolerance", 0.005))
         if not (math.isfinite(goal_tolerance) and goal_tolerance > 0):
             raise ProblemError(f"{path.name}: goal_tolerance must be positive")
@@ -79,7 +81,8 @@ def load_problem(name_or_path: str | os.PathLike) -> Problem:
                        start=start, goal=goal, start_raw=start_raw, goal_raw=goal_raw,
                        goal_tolerance=goal_tolerance,
                        max_iterations=int(data.get("max_iterations", 300)),
-                       planner_settings=dict(data.get("planner_settings") or {}), obstacles=obstacles)
+                       planner_settings=dict(data.get("planner_settings") or {}), obstacles=obstacles,
+                       home=home)
     except ProblemError:
         raise
     except (KeyError, TypeError, ValueError, yaml.YAMLError) as error:

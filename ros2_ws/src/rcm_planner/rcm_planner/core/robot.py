@@ -80,6 +80,11 @@ class RobotModel:
         # Tool points in the tool joint's frame, for motion bounds.
         self._tool_base_local = self.model.frames[self.flange_frame].placement.translation.copy()
         self._tool_tip_local = self.model.frames[self.tip_frame].placement.translation.copy()
+        # The needle shaft (the tool capsule reaching the tip) is what passes through the port.
+        tool = [c for c in self.capsules if c.is_tool and c.joint == self.tool_joint]
+        if not tool:
+            raise ValueError(f"{urdf}: no collision geometry on the tool ({TOOL_LINK}*)")
+        self.shaft = min(tool, key=lambda c: min(np.linalg.norm(end - self._tool_tip_local) for end in c.ends))
 
     def _load_capsules(self, urdf: str) -> list[CapsuleGeometry]:
         # URDF has no capsule element: the description's cylinders are capsules whose cap centres are

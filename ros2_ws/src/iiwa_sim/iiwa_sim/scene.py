@@ -1,0 +1,187 @@
+"""The world around the robot: fixed shapes (table, patient body, obstacles) in the robot base frame.
+
+One scene file feeds the planner's collision checks (rcm_planner.core.obstacles adds coal geometry to
+these shapes) and the simulator's picture of the world (`add_to_spec`), so both see the same scene.
+Format: a YAML file whose `obstacles` list holds entries like
+
+  - {name: table, type: box, center: [x, y, z], size: [lx, ly, lz], rpy: [r, p, y]}
+  - {name: torso, type: ellipsoid, center: [...], radii: [rx, ry, rz], role: patient}
+  - {name: s, type: sphere, center: [...], radius: r}
+  - {name: c, type: capsule, a: [...], b: [...], radius: r}
+
+in metres and radians. `role: patient` marks the body the needle may enter, through the port only.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+KINDS = ("sphere", "box", "capsule", "ellipsoid")
+ROLES = ("obstacle", "patient")
+PATIENT_KINDS = ("box", "ellipsoid", "sphere")   # convex shapes with a closed-form line entry
+
+
+class SceneError(ValueError):
+    """A scene description is malformed; the message names the shape and field."""
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """Rotation of fixed-axis roll, pitch, yaw (URDF convention): Rz(yaw) Ry(pitch) Rx(roll)."""
+    roll, pitch, yaw = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), \
+        math.cos(yaw), math.sin(yaw)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+@dataclass(frozen=True)
+class Shape:
+    """kind: sphere (center, radius) | box (center, size = full edge lengths, rpy) |
+    capsule (a, b, radius) | ellipsoid (center, radii = semi-axes, rpy). Base frame, SI units."""
+    name: str
+    kind: str
+    center: np.ndarray = None
+    radius: float = 0.0
+    size: np.ndarray = None
+    rpy: np.ndarray = None
+    a: np.ndarray = None
+    b: np.ndarray = None
+    radii: np.ndarray = None
+    role: str = "obstacle"
+
+    @classmethod
+    def from_dict(cls, values: dict, index: int = 0):
+        if not isinstance(values, dict):
+            raise SceneError(f"obstacle {index} must be a mapping, got {values!r}")
+        kind = values.get("type")
+        name = str(values.get("name", f"obstacle_{index}"))
+        known = {"name", "type", "role", *{"sphere": ("center", "radius"), "box": ("center", "size", "rpy"),
+                                          "capsule": ("a", "b", "radius"),
+                                          "ellipsoid": ("center", "radii", "rpy")}.get(kind, ())}
+        if kind not in KINDS:
+            raise SceneError(f"{name}: type must be one of {', '.join(KINDS)}, got {kind!r}")
+        unknown = set(values) - known
+        if unknown:
+            raise SceneError(f"{name}: unknown fields for a {kind}: {sorted(unknown)}")
+        role = values.get("role", "obstacle")
+        if role not in ROLES:
+            raise SceneError(f"{name}.role must be one of {', '.join(ROLES)}, got {role!r}")
+        if role == "patient" and kind not in PATIENT_KINDS:
+            raise SceneError(f"{name}: a patient body must be a {', '.join(PATIENT_KINDS)}, got {kind}")
+
+        def vec(key, positive=False):
+            if key not in values:
+                raise SceneError(f"{name}: {kind} needs '{key}'")
+            try:
+                array = np.asarray(values[key], dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                array = np.zeros(0)
+            if array.shape != (3,) or not np.all(np.isfinite(array)):
+                raise SceneError(f"{name}.{key} must be 3 finite numbers, got {values[key]}")
+            if positive and np.any(array <= 0):
+                raise SceneError(f"{name}.{key} must be positive, got {array.tolist()}")
+            return array
+
+        def positive(key):
+            try:
+                value = float(values.get(key, 0.0))
+            except (TypeError, ValueError):
+                value = math.nan
+            if not value > 0.0 or not math.isfinite(value):
+                raise SceneError(f"{name}.{key} must be a positive number, got {values.get(key)}")
+            return value
+
+        rpy = vec("rpy") if "rpy" in values else np.zeros(3)
+        if kind == "sphere":
+            return cls(name, kind, center=vec("center"), radius=positive("radius"), role=role)
+        if kind == "box":
+            return cls(name, kind, center=vec("center"), size=vec("size", True), rpy=rpy, role=role)
+        if kind == "ellipsoid":
+            return cls(name, kind, center=vec("center"), radii=vec("radii", True), rpy=rpy, role=role)
+        return cls(name, kind, a=vec("a"), b=vec("b"), radius=positive("radius"), role=role)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Orientation in the base frame (capsules: z along a -> b)."""
+        if self.kind == "capsule":
+            return _z_onto(self.b - self.a)
+        return rpy_matrix(self.rpy) if self.rpy is not None else np.eye(3)
+
+    @property
+    def position(self) -> np.ndarray:
+        return (self.a + self.b) / 2 if self.kind == "capsule" else self.center
+
+
+def _z_onto(direction: np.ndarray) -> np.ndarray:
+    """A rotation taking the z axis onto `direction` (identity for a zero vector)."""
+    length = float(np.linalg.norm(direction))
+    if length == 0.0:
+        return np.eye(3)
+    z = direction / length
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def load_scene(path: str | os.PathLike) -> tuple[Shape, ...]:
+    """The `obstacles` list of a YAML file (a planning problem or a scene file)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as error:
+        raise SceneError(f"cannot read scene {path}: {error}") from error
+    if not isinstance(data, dict):
+        raise SceneError(f"{path}: expected a mapping with an 'obstacles' list")
+    entries = data.get("obstacles") or []
+    if not isinstance(entries, list):
+        raise SceneError(f"{path}: 'obstacles' must be a list")
+    return parse_shapes(entries, str(path))
+
+
+def parse_shapes(entries, where: str = "scene") -> tuple[Shape, ...]:
+    shapes = []
+    for index, entry in enumerate(entries):
+        try:
+            shapes.append(Shape.from_dict(entry, index))
+        except SceneError as error:
+            raise SceneError(f"{where}: {error}") from error
+    names = [s.name for s in shapes]
+    if len(set(names)) != len(names):
+        raise SceneError(f"{where}: obstacle names must be unique, got {names}")
+    if sum(s.role == "patient" for s in shapes) > 1:
+        raise SceneError(f"{where}: at most one shape may have role: patient")
+    return tuple(shapes)
+
+
+PATIENT_RGBA = (0.93, 0.72, 0.62, 0.55)   # skin, translucent so that the needle inside shows
+OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
+
+
+def add_to_spec(spec, shapes) -> None:
+    """Draw the shapes in a MuJoCo model (mujoco.MjSpec) as static geoms without contacts: the
+    simulator only tracks planned motions, the planner keeps them collision-free."""
+    import mujoco
+    types = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID}
+    for shape in shapes:
+        if shape.kind == "sphere":
+            size = [shape.radius, 0.0, 0.0]
+        elif shape.kind == "box":
+            size = (shape.size / 2).tolist()
+        elif shape.kind == "ellipsoid":
+            size = shape.radii.tolist()
+        else:
+            size = [shape.radius, float(np.linalg.norm(shape.b - shape.a)) / 2, 0.0]
+        quaternion = np.zeros(4)
+        mujoco.mju_mat2Quat(quaternion, shape.rotation.flatten())
+        spec.worldbody.add_geom(name=f"scene_{shape.name}", type=types[shape.kind], size=size,
+                                pos=shape.position.tolist(), quat=quaternion.tolist(),
+                                rgba=list(PATIENT_RGBA if shape.role == "patient" else OBSTACLE_RGBA),
+                                contype=0, conaffinity=0)
