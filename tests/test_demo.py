@@ -1,5 +1,5 @@
-"""The main job end to end: `rcm demo` brings everything up, plans with every planner, executes
-in MuJoCo, records, and writes its report."""
+"""The main job end to end: `rcm demo` brings everything up, inserts the needle through the port,
+plans with every planner, executes in MuJoCo, retracts, records, and writes its report."""
 import json
 import subprocess
 
@@ -11,7 +11,7 @@ from rcm_planner.core import load_problem
 def test_demo_runs_and_writes_its_report(tmp_path):
     out = tmp_path / "demo"
     run = subprocess.run([str(executable("rcm_planner", "rcm")), "demo", "--out", str(out)],
-                         capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=240)
+                         capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=400)
     assert run.returncode == 0, run.stdout + run.stderr
     rows = json.loads((out / "results.json").read_text())
     assert [r["planner"] for r in rows] == ["rrt", "rrt_star", "informed_rrt_star", "rrt_connect"]
@@ -22,6 +22,16 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     assert (out / "results.md").read_text().count("\n| ") >= 5
     for name in ["rcm_error.png", *(f"motion_{r['planner']}.png" for r in rows)]:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    runs = json.loads((out / "insertion.json").read_text())
+    assert [r["run"] for r in runs] == ["insertion", "retraction"]
+    assert [p["name"] for p in runs[0]["phases"]] == ["approach", "insertion", "rcm_motion"]
+    assert [p["name"] for p in runs[1]["phases"]] == ["retraction", "departure"]
+    for run in runs:
+        assert run["outside_or_through_port"], run["first_violation"]
+        assert run["samples_inserted"] > 100 and 0 < run["max_executed_rcm_error_inserted"] <= tolerance
+    assert "Insertion and retraction through the port" in (out / "results.md").read_text()
+    for name in ("insertion.png", "retraction.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     counts = BagReader(out / "bag").counts
-    assert counts["/joint_states"] > 500 and counts["/iiwa/joint_trajectory"] >= 4
-    assert counts["/rcm_planner/trajectory"] >= 4 and counts["/robot_description"] == 1
+    assert counts["/joint_states"] > 500 and counts["/iiwa/joint_trajectory"] >= 6
+    assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1

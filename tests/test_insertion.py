@@ -4,15 +4,18 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
 
 from rcm_msgs.srv import PlanInsertion
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
-from rcm_planner.core import ErrorCode, RcmConstraint, RcmPlanner, config_dir, tool_geometry
+from rcm_planner.core import ErrorCode, PlanRequest, RcmConstraint, RcmPlanner, config_dir, tool_geometry
 from rcm_planner.core.insertion import InsertionPlanner, InsertionRequest, body_entry_violation
 from rcm_planner.core.ik import solve_tip_ik
 
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PLANNER = RcmPlanner()
 PROBLEM = PLANNER.problem
 PORT = PROBLEM.constraint
@@ -215,5 +218,24 @@ def test_executed_insertion_and_retraction_enter_the_body_only_through_the_port(
     assert_only_through_the_port(retracting, "executed retraction")
     out = data.tool(retracting[-1])[1]
     assert BODY.depth_value(out) > 1.0 and np.linalg.norm(out - PORT.point) == pytest.approx(0.02, abs=2e-3)
+
+    # The patient and the table are in the (latched) markers, as the simulator's scene shows them.
+    markers = []
+    ros_node.create_subscription(MarkerArray, "/rcm_planner/markers", markers.append, LATCHED)
+    deadline = time.monotonic() + 10
+    while not markers:
+        assert time.monotonic() < deadline, "no /rcm_planner/markers"
+        client._executor.spin_once(timeout_sec=0.05)
+    scene = {m.text: m for m in markers[-1].markers if m.ns == "rcm_planner_scene"}
+    assert set(scene) == {"table", "torso"}
+    torso = scene["torso"]
+    assert torso.type == Marker.SPHERE and torso.scale.z == pytest.approx(2 * BODY.radii[2])
+    assert [torso.pose.position.x, torso.pose.position.y, torso.pose.position.z] == pytest.approx(BODY.center.tolist())
+    assert "scene: table, torso" in processes.log(sim)
     for process in (sim, planner):
         assert process.poll() is None, processes.log(process)
+
+
+def test_plan_path_from_outside_the_body_points_to_the_insertion_service():
+    result = PLANNER.plan(PlanRequest(start=PROBLEM.home, goal=PROBLEM.goal, seed=1))
+    assert result.code == ErrorCode.INVALID_START and "plan_insertion" in result.message, result.message

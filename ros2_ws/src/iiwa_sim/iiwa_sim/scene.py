@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -106,7 +107,7 @@ class Shape:
             return cls(name, kind, center=vec("center"), radii=vec("radii", True), rpy=rpy, role=role)
         return cls(name, kind, a=vec("a"), b=vec("b"), radius=positive("radius"), role=role)
 
-    @property
+    @cached_property
     def rotation(self) -> np.ndarray:
         """Orientation in the base frame (capsules: z along a -> b)."""
         if self.kind == "capsule":

@@ -1,8 +1,11 @@
-"""`rcm demo` (the main job): bring everything up, plan the seed problem with every planner, execute
-each plan on the MuJoCo iiwa (back to the start between runs), record it, and report.
+"""`rcm demo` (the main job): bring everything up with the needle outside the patient, insert it
+through the port and move under the RCM to the seed's start, plan the seed problem with every
+planner and execute each plan on the MuJoCo iiwa (back to the start between runs), retract the
+needle out of the body and return home; record it all and report.
 
-Writes out/demo/: results.md and results.json (the table), rcm_error.png (executed RCM error over
-time per planner), motion_<planner>.png (rendered strips of the executed needle motion), bag/
+Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
+and retraction runs), rcm_error.png (executed RCM error over time per planner), motion_<planner>.png,
+insertion.png and retraction.png (rendered strips of the executed motions with the patient), bag/
 (the MCAP recording) and nodes.log (every node's output).
 """
 from __future__ import annotations
@@ -19,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .bringup import Bringup, standard_nodes
-from .core import RobotModel, load_problem, tool_geometry
+from .core import PlannerSettings, RcmPlanner, RobotModel, tool_geometry
+from .core.insertion import body_entry_violation
 
 PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 OUT = Path("out/demo")
@@ -81,9 +85,10 @@ class Demo:
         import rclpy
         from .client import RcmPlannerClient
         self.out, self.bringup = out, bringup
-        self.robot = RobotModel()
+        self.planner = RcmPlanner()   # the node's scene and checks, to judge the measured motion
+        self.robot = self.planner.robot
         self.data = self.robot.create_data()
-        self.problem = load_problem("seed_strict")
+        self.problem = self.planner.problem
         rclpy.init()
         self.client = RcmPlannerClient("rcm_demo")
         self.executor = self.client._executor
@@ -140,6 +145,47 @@ class Demo:
         }
 
 
+    def hybrid(self, name: str, **request) -> dict:
+        """An insertion or retraction (plan_insertion, executed), judged on the measured joint states:
+        outside the body or through the port only, and the RCM error while the tip is inside."""
+        self.bringup.check_alive()
+        began = time.monotonic()
+        response = self.client.plan_insertion(seed=1, execute=True, **request)
+        ended = time.monotonic()
+        _spin_until(self.executor, lambda: False, 0.3)
+        if not response.success:
+            raise RuntimeError(f"{name}: {response.message}")
+        times, measured = self.states.between(began, ended + 0.3)
+        on_axis = self.planner.checker(None, "on_axis")
+        violations = [v for v in (body_entry_violation(on_axis, q) for q in measured) if v]
+        body, point = self.planner.patient, self.problem.constraint.point
+        tools = [self.data.tool(q) for q in measured]
+        inside = [tool_geometry(base, tip, point).rcm_distance for base, tip in tools if body.depth_value(tip) < 1.0]
+        return {"run": name, "phases": [{"name": n, "start": s} for n, s in zip(response.phase_names,
+                                                                               response.phase_starts)],
+                "planning_time": response.metrics.planning_time,
+                "duration": _seconds(response.trajectory.points[-1].time_from_start),
+                "port_crossing_time": response.port_crossing_time,
+                "max_planned_rcm_error_inserted": response.metrics.max_rcm_error,
+                "max_executed_rcm_error_inserted": max(inside) if inside else math.nan,
+                "samples": len(measured), "samples_inserted": len(inside),
+                "outside_or_through_port": not violations, "first_violation": violations[0] if violations else "",
+                "_measured": measured.tolist()}
+
+
+def hybrid_table(runs: list[dict]) -> str:
+    lines = ["| run | phases (start [s]) | planning time [ms] | duration [s] | max planned RCM error while "
+             "inserted [mm] | max executed RCM error while inserted [mm] | body entered only through the port |",
+             "|---|---|---|---|---|---|---|"]
+    for r in runs:
+        phases = ", ".join(f"{p['name']} ({p['start']:.1f})" for p in r["phases"])
+        lines.append(f"| {r['run']} | {phases} | {r['planning_time'] * 1e3:.1f} | {r['duration']:.1f} | "
+                     f"{r['max_planned_rcm_error_inserted'] * 1e3:.3f} | "
+                     f"{r['max_executed_rcm_error_inserted'] * 1e3:.3f} | "
+                     f"{'yes' if r['outside_or_through_port'] else 'NO: ' + r['first_violation']} |")
+    return "\n".join(lines)
+
+
 def _seconds(duration) -> float:
     return duration.sec + duration.nanosec * 1e-9
 
@@ -182,48 +228,77 @@ def main(args) -> int:
     started = time.monotonic()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     log = (out / "nodes.log").open("w")
-    problem = load_problem("seed_strict")
-    constraint = problem.constraint
-    rows, failure = [], ""
+    rows, runs, failure = [], [], ""
     with Bringup(log=log, echo=args.verbose) as bringup:
-        for name, command in standard_nodes(real_time_factor=1.0, record=True, bag_dir=str(out / "bag")):
-            bringup.start(name, command)
         demo = Demo(out, bringup)
+        problem = demo.problem
+        constraint = problem.constraint
+        home = {"initial_positions": problem.home.tolist()}   # the needle outside the patient
         try:
+            for name, command in standard_nodes(real_time_factor=1.0, record=True, bag_dir=str(out / "bag"),
+                                                sim_params=home):
+                bringup.start(name, command)
             demo.wait_ready()
+            # From outside the body through the port, then under the RCM to the seed's start.
+            runs.append(demo.hybrid("insertion", goal=problem.start))
+            _print_hybrid(runs[-1])
             for planner in PLANNERS:
                 row = demo.run(planner)
                 rows.append(row)
                 print(f"{planner:>18}: planned in {row['planning_time'] * 1e3:6.1f} ms, executed RCM error "
                       f"{row['max_executed_rcm_error'] * 1e3:.3f} mm, tracking {row['tracking_error'] * 1e3:.3f} mrad",
                       flush=True)
-            demo.go_to_start()
+            # From the seed's goal out of the body along the needle's axis, and home.
+            runs.append(demo.hybrid("retraction", retract=True, goal=problem.home))
+            _print_hybrid(runs[-1])
         except (RuntimeError, TimeoutError) as error:
             failure = str(error)
         finally:
             demo.close()
     log.close()
+    from iiwa_sim.render import render_strip
+    spheres = [(constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
+               (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12))]
+    report = f"# rcm demo: {problem.name}\n"
     if rows:
         table = results_table(rows)
         print("\n" + table)
-        (out / "results.md").write_text(f"# rcm demo: seed_strict\n\n{table}\n")
+        report += f"\n{table}\n"
         (out / "results.json").write_text(json.dumps(
             [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1))
         plot_rcm_error(rows, constraint.tolerance, out / "rcm_error.png")
-        from iiwa_sim.render import render_strip
         goal_tip = RobotModel().create_data().tool(problem.goal)[1]
-        spheres = [(constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
-                   (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12)),
-                   (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))]
         for r in rows:
-            render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png", spheres)
+            render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png",
+                         [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))], shapes=problem.obstacles)
+    if runs:
+        table = hybrid_table(runs)
+        print("\n" + table)
+        report += f"\n## Insertion and retraction through the port\n\n{table}\n"
+        (out / "insertion.json").write_text(json.dumps(
+            [{k: v for k, v in r.items() if not k.startswith("_")} for r in runs], indent=1))
+        for r in runs:
+            render_strip(np.array(r["_measured"]), out / f"{r['run']}.png", spheres, frames=6,
+                         shapes=problem.obstacles)
+    (out / "results.md").write_text(report)
     print(f"\nwrote {out}/ in {time.monotonic() - started:.0f} s")
     over = [r["planner"] for r in rows if not r["max_executed_rcm_error"] <= constraint.tolerance]
-    if failure or len(rows) < len(PLANNERS) or over:
-        print(f"rcm demo FAILED: {failure or 'executed RCM error over the tolerance for ' + ', '.join(over)}",
-              file=sys.stderr)
+    over += [r["run"] for r in runs if not r["max_executed_rcm_error_inserted"] <= constraint.tolerance]
+    entered = [f"{r['run']}: {r['first_violation']}" for r in runs if not r["outside_or_through_port"]]
+    if failure or len(rows) < len(PLANNERS) or len(runs) < 2 or over or entered:
+        why = failure or "; ".join(filter(None, [
+            over and "executed RCM error over the tolerance for " + ", ".join(over),
+            entered and "the body was entered beside the port: " + "; ".join(entered)]))
+        print(f"rcm demo FAILED: {why}", file=sys.stderr)
         return 1
     return 0
+
+
+def _print_hybrid(run: dict) -> None:
+    phases = " -> ".join(p["name"] for p in run["phases"])
+    print(f"{run['run']:>18}: {phases} planned in {run['planning_time'] * 1e3:.1f} ms, executed {run['duration']:.1f} s, "
+          f"RCM error while inserted {run['max_executed_rcm_error_inserted'] * 1e3:.3f} mm, body entered only "
+          f"through the port: {'yes' if run['outside_or_through_port'] else 'NO'}", flush=True)
 
 
 def add_command(subparsers) -> None:

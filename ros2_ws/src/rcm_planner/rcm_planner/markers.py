@@ -12,6 +12,7 @@ from .core import Obstacle, RcmConstraint
 FRAME = "world"
 NAMESPACE = "rcm_planner"
 SCENE_NAMESPACE = "rcm_planner_scene"
+SCENE_FIRST_ID = 100   # ids unique across both namespaces, for consumers that key markers by id
 PATIENT_COLOUR = (0.93, 0.72, 0.62, 0.5)   # translucent skin: the needle inside stays visible
 OBSTACLE_COLOUR = (0.55, 0.6, 0.65, 1.0)
 ARROW_LENGTH = 0.1  # m, drawn length of the port normal
@@ -62,7 +63,8 @@ def scene_marker(marker_id: int, obstacle: Obstacle, stamp) -> Marker:
 def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None,
                  scene=()) -> MarkerArray:
     """RCM sphere (diameter 2 x tolerance), safety sphere, port normal, start/goal tip spheres, the
-    planned tip path and the scene (namespace rcm_planner_scene: table, patient body, obstacles).
+    planned tip path and the scene (namespace rcm_planner_scene, ids from 100: table, patient body,
+    obstacles).
     Markers without data are deleted, so a new plan replaces the old one."""
     markers = [_sphere(0, constraint.point, 2 * constraint.tolerance, (1.0, 0.2, 0.2, 0.9), stamp)]
     optional = {}
@@ -90,5 +92,5 @@ def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None
             gone.header.frame_id = FRAME
             gone.header.stamp = stamp
             markers.append(gone)
-    markers += [scene_marker(i, obstacle, stamp) for i, obstacle in enumerate(scene)]
+    markers += [scene_marker(SCENE_FIRST_ID + i, obstacle, stamp) for i, obstacle in enumerate(scene)]
     return MarkerArray(markers=markers)

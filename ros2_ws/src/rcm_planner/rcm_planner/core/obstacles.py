@@ -7,6 +7,7 @@ closed-form quantities of the port checks (is a point inside, where does a line 
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -40,9 +41,14 @@ class Obstacle(Shape):
         return {"sphere": lambda: np.full(3, self.radius), "ellipsoid": lambda: self.radii,
                 "box": lambda: self.size / 2}[self.kind]()
 
+    @cached_property
+    def _to_local(self) -> np.ndarray:
+        # Runs in every port check: rotation and scaling folded into one matrix, once.
+        return self.rotation.T / self._half_extents()[:, None]
+
     def _local(self, x: np.ndarray) -> np.ndarray:
         """x in the body's frame, scaled so that the surface is the unit sphere (or cube)."""
-        return (self.rotation.T @ (np.asarray(x, dtype=float) - self.center)) / self._half_extents()
+        return self._to_local @ (x - self.center)
 
     def depth_value(self, x) -> float:
         """The body's gauge at x: < 1 inside, 1 on the surface, > 1 outside. Changes by at most
@@ -76,7 +82,8 @@ class Obstacle(Shape):
 
     def entry(self, base, tip) -> np.ndarray | None:
         """Where the segment base -> tip first enters the body, or None if it does not."""
-        origin, direction = self._local(base), self._local(tip) - self._local(base)
+        origin = self._local(base)
+        direction = self._to_local @ (tip - base)
         if self.kind == "box":
             low, high = 0.0, 1.0
             for o, d in zip(origin, direction):

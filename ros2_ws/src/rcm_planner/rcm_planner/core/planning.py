@@ -50,8 +50,8 @@ MAX_GOAL_TOLERANCE = 1.0  # rad
 MAX_TIME_LIMIT = 600.0  # s
 # Shares of a request's time_limit (from its arrival): the search stops at the first, shortcutting at
 # the second, leaving the rest for densifying and timing, so that the whole request keeps its limit.
-SEARCH_SHARE = 0.85
-SHORTCUT_SHARE = 0.95
+SEARCH_SHARE = 0.75
+SHORTCUT_SHARE = 0.85
 BASE_AXIS_CLEARANCE = 0.15  # m: a port this close to the base axis below the shoulder is inside the robot
 
 
@@ -248,7 +248,10 @@ class RcmPlanner:
             raise PlanError(ErrorCode.INVALID_START, f"start: {violation}")
         report = checker.check(start)
         if not report.ok:
-            raise PlanError(ErrorCode.INVALID_START, f"start violates {report.message()}")
+            hint = ""
+            if self.patient is not None and self._checker(constraint, "outside").check(start).ok:
+                hint = " (the needle is outside the patient: insert it first with /rcm_planner/plan_insertion)"
+            raise PlanError(ErrorCode.INVALID_START, f"start violates {report.message()}{hint}")
         goal = self._goal(request, checker, start, request.seed)
 
         space = ConstrainedSpace(checker, projection=bool(settings.get("projection", name == "rrt_connect")))
