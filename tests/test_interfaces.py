@@ -5,7 +5,7 @@ import time
 import numpy as np
 
 from rcm_msgs.msg import PlanningMetrics, RcmConstraint
-from rcm_msgs.srv import PlanPath
+from rcm_msgs.srv import PlanInsertion, PlanPath
 
 
 def fields(message_type):
@@ -24,6 +24,10 @@ def test_planning_metrics_fields():
         "distance_to_goal": "double", "max_rcm_error": "double", "waypoints": "uint32"}
 
 
+CODES = ["SUCCESS", "INVALID_REQUEST", "INVALID_START", "INVALID_GOAL", "UNKNOWN_PLANNER", "NO_SOLUTION",
+         "NO_JOINT_STATE", "EXECUTION_FAILED"]
+
+
 def test_plan_path_request_and_response():
     assert fields(PlanPath.Request) == {
         "planner": "string", "start": "sequence<double>", "goal": "sequence<double>",
@@ -33,9 +37,22 @@ def test_plan_path_request_and_response():
     assert fields(PlanPath.Response) == {
         "success": "boolean", "error_code": "int32", "message": "string",
         "trajectory": "trajectory_msgs/JointTrajectory", "metrics": "rcm_msgs/PlanningMetrics"}
-    codes = ["SUCCESS", "INVALID_REQUEST", "INVALID_START", "INVALID_GOAL", "UNKNOWN_PLANNER",
-             "NO_SOLUTION", "NO_JOINT_STATE", "EXECUTION_FAILED"]
-    assert [getattr(PlanPath.Response, c) for c in codes] == list(range(8))
+    assert [getattr(PlanPath.Response, c) for c in CODES] == list(range(8))
+
+
+def test_plan_insertion_request_and_response():
+    assert fields(PlanInsertion.Request) == {
+        "start": "sequence<double>", "rcm": "rcm_msgs/RcmConstraint", "approach_distance": "double",
+        "insertion_depth": "double", "goal": "sequence<double>", "goal_tip": "geometry_msgs/Point",
+        "planner": "string", "retract": "boolean", "execute": "boolean", "seed": "int64", "time_limit": "double"}
+    assert fields(PlanInsertion.Response) == {
+        "success": "boolean", "error_code": "int32", "message": "string",
+        "trajectory": "trajectory_msgs/JointTrajectory", "phase_names": "sequence<string>",
+        "phase_starts": "sequence<double>", "port_crossing_time": "double", "metrics": "rcm_msgs/PlanningMetrics"}
+    assert [getattr(PlanInsertion.Response, c) for c in CODES] == list(range(8))   # PlanPath's numbers
+    assert PlanInsertion.Response.PORT_UNREACHABLE == 8
+    from rcm_planner.core import ErrorCode
+    assert ErrorCode.PORT_UNREACHABLE == PlanInsertion.Response.PORT_UNREACHABLE
 
 
 def test_defaults_are_all_zero_or_empty():
