@@ -60,6 +60,8 @@ def test_insertion_phases_line_speed_and_rcm(inserted):
     assert inserted.phase_starts[0] == 0.0 and inserted.phase_starts[1] > 0.0
     assert np.allclose(trajectory.positions[0], PROBLEM.home)
     assert np.allclose(inserted.axis, -PORT.outward_normal)    # the normal is reachable: no tilt
+    approach_pose = trajectory.positions[int(np.searchsorted(trajectory.times, inserted.phase_starts[1]))]
+    assert np.linalg.norm(approach_pose - PROBLEM.home) < 1.0   # the posture nearby, not a flipped wrist
     tip = tips(trajectory.positions)
     begin = int(np.searchsorted(trajectory.times, inserted.phase_starts[1]))
     line = tip[begin:] - PORT.point

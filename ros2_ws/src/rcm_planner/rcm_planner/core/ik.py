@@ -11,6 +11,17 @@ from .projection import rcm_residual_jacobian
 from .robot import RobotData
 
 
+MAX_TASK_STEP = 0.3     # rad per iteration, largest joint
+NULL_SPACE_GAIN = 0.5   # per iteration, of the way back to the seed within the task's null space
+MAX_NULL_STEP = 0.05    # rad per iteration, largest joint
+NULL_SPACE_UNTIL = 1e-4  # m of residual
+
+
+def _capped(step: np.ndarray, largest: float) -> np.ndarray:
+    biggest = float(np.max(np.abs(step)))
+    return step * (largest / biggest) if biggest > largest else step
+
+
 @dataclass(frozen=True)
 class TipIkResult:
     q: np.ndarray | None
@@ -46,16 +57,20 @@ def solve_tip_ik(checker: ValidityChecker, target, seeds, rng: np.random.Generat
     candidates = [np.asarray(s, dtype=float) for s in seeds]
     candidates += [rng.uniform(robot.lower, robot.upper) for _ in range(random_restarts)]
     for q in candidates:
-        q = np.clip(q, robot.lower, robot.upper)
+        q = anchor = np.clip(q, robot.lower, robot.upper)
         for _ in range(max_iterations):
             residual, jacobian = tip_residual_jacobian(data, q, target, point)
             error = float(np.linalg.norm(residual))
             if error <= tolerance:
                 break
-            step = -jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-6 * np.eye(5), residual)
-            largest = float(np.max(np.abs(step)))
-            if largest > 0.3:
-                step *= 0.3 / largest
+            pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + 1e-6 * np.eye(5))
+            step = _capped(-pseudo_inverse @ residual, MAX_TASK_STEP)
+            # The task leaves 2 of 7 joints free: spend them on staying near the seed, or least-squares
+            # steps drift along the redundancy into far-off, limit-hugging postures. Close to the target
+            # plain Newton steps finish (a null-space step moves the task at second order).
+            if error > NULL_SPACE_UNTIL:
+                null_space = np.eye(robot.nq) - pseudo_inverse @ jacobian
+                step += _capped(null_space @ (NULL_SPACE_GAIN * (anchor - q)), MAX_NULL_STEP)
             q = np.clip(q + step, robot.lower, robot.upper)
         best_error = min(best_error, error)
         if error <= tolerance:

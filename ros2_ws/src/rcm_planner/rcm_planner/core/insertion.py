@@ -40,6 +40,7 @@ MAX_AXES = 12                   # insertion axes tried at most (each costs an IK
 LINE_TOLERANCE = 1e-9           # m: IK residual of every configuration on the insertion line
 LINE_ITERATIONS = 20
 FREE_SPACE_PLANNER = "rrt_connect"
+CONTINUATION_STEPS = 20         # tool poses between the start's and the approach pose's (IK seed)
 
 
 @dataclass(frozen=True)
@@ -188,7 +189,8 @@ class InsertionPlanner:
         line, axis, reasons = None, None, []
         for axis in insertion_axes(constraint):
             target = constraint.point - approach * axis
-            ik = solve_tip_ik(outside, target, [start], rng)
+            seeds = [q for q in (self._pose_continuation(start, target, axis), start) if q is not None]
+            ik = solve_tip_ik(outside, target, seeds, rng)
             if ik.q is None:
                 reasons.append(f"approach pose: {ik.reason}")
                 continue
@@ -236,6 +238,33 @@ class InsertionPlanner:
             phases.append(("departure", *self._free_motion(line[-1], goal, checkers, free_planner, seed, started,
                                                            deadline, "the goal")))
         return phases, axis
+
+    def _pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
+        """An IK seed for the approach pose connected to the start: the tool pose moved in steps from
+        the start's to the target's (tip on a straight line, axis turned about one fixed direction),
+        each solved from the last. Random restarts land in far-off postures (flipped wrists)."""
+        data = RobotData(self.robot)
+        base, tip = data.tool(start)
+        start_axis = (tip - base) / np.linalg.norm(tip - base)
+        turn = np.cross(start_axis, axis)
+        angle = math.atan2(float(np.linalg.norm(turn)), float(start_axis @ axis))
+        turn = turn / np.linalg.norm(turn) if np.linalg.norm(turn) > 1e-12 else _unit_perpendiculars(axis)[0]
+        q = np.asarray(start, dtype=float)
+        for k in range(1, CONTINUATION_STEPS + 1):
+            fraction = k / CONTINUATION_STEPS
+            a = angle * fraction   # Rodrigues: start_axis turned by a about `turn`
+            direction = (start_axis * math.cos(a) + np.cross(turn, start_axis) * math.sin(a) +
+                         turn * float(turn @ start_axis) * (1.0 - math.cos(a)))
+            target = tip + fraction * (tip_target - tip)
+            for _ in range(LINE_ITERATIONS):
+                residual, jacobian = tip_residual_jacobian(data, q, target, target - 0.3 * direction)
+                if float(np.linalg.norm(residual)) <= 1e-6:
+                    break
+                q = np.clip(q - jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-6 * np.eye(5), residual),
+                            self.robot.lower, self.robot.upper)
+            else:
+                return None
+        return q
 
     def _start_outside_message(self, report: CheckReport, checkers, start) -> str:
         if checkers["through_port"].check(start).ok:
