@@ -29,8 +29,8 @@ def tips(positions):
     return np.array([data.tool(q)[1] for q in positions])
 
 
-def assert_only_through_the_port(positions, what):
-    on_axis = PLANNER.checker(None, "on_axis")
+def assert_only_through_the_port(positions, what, constraint=None):
+    on_axis = PLANNER.checker(constraint and PLANNER.request_constraint(constraint), "on_axis")
     for i, q in enumerate(positions):
         violation = body_entry_violation(on_axis, q)
         assert not violation, f"{what}, configuration {i}: {violation}"
@@ -125,6 +125,19 @@ def test_port_crossing_check_rejects_entering_beside_the_port():
     assert report.get("rcm").ok and report.get("rcm").value == pytest.approx(0.008, abs=1e-3)
     assert not report.get("port_crossing").ok, report.get("port_crossing")
     assert "enters the body" in body_entry_violation(PLANNER.checker(None, "on_axis"), ik.q)
+
+
+def test_insertion_tilts_the_axis_when_the_normal_is_not_reachable():
+    """A port on the torso's flank towards the robot: along its inward normal the approach pose fails,
+    a tilted axis (a ring of 15 deg steps, within max_tilt) works."""
+    point = _surface_point([-0.83, -0.04, 0.557])
+    normal = BODY.surface_normal(point)
+    port = RcmConstraint(point=point, tolerance=0.01)
+    result = INSERTION.plan(InsertionRequest(start=PROBLEM.home, constraint=port, seed=1))
+    assert result.success, result.message
+    tilt = math.degrees(math.acos(float(result.axis @ -normal)))
+    assert 14.9 < tilt <= math.degrees(PORT.max_tilt) + 1e-6, tilt
+    assert_only_through_the_port(result.trajectory.positions, "tilted insertion", port)
 
 
 def _surface_point(direction):
