@@ -21,6 +21,7 @@ from .metrics import path_length
 from .planners import ConstrainedSpace
 
 logging.getLogger("toppra").setLevel(logging.WARNING)
+SPLINE_REFINEMENTS = 2
 
 
 def shortcut(space: ConstrainedSpace, path: np.ndarray, rng: np.random.Generator, *, attempts: int,
@@ -119,8 +120,9 @@ def time_parameterize(space: ConstrainedSpace, path: np.ndarray, velocity_limit:
     """Time-optimal timing of the path within the limits, sampled every `period` s.
 
     First a smooth (clamped cubic spline) path through the waypoints; its sampled points are
-    certified edge by edge. If the spline strays outside a check between waypoints, every straight
-    edge is timed on its own from rest to rest instead: slower, but exactly the certified path.
+    certified edge by edge. If the spline strays outside a check between waypoints, it is fitted again
+    through twice the waypoints (up to SPLINE_REFINEMENTS times); then every straight edge is timed
+    on its own from rest to rest instead: slower, but exactly the certified path.
     tip_speed > 0 [m/s] (with tip_acceleration [m/s^2]) also limits the needle tip's speed along the
     path: the tip's arc length rides along as an extra coordinate with those limits.
     """
@@ -137,14 +139,18 @@ def time_parameterize(space: ConstrainedSpace, path: np.ndarray, velocity_limit:
         path = np.column_stack([path, arc])
         velocity_limit = np.append(velocity_limit, tip_speed)
         acceleration_limit = np.append(acceleration_limit, tip_acceleration)
-    try:
-        smooth = _sample(_toppra(path, velocity_limit, acceleration_limit), period, joints=joints)
-    except TimeParameterizationError:   # toppra can fail on the spline: the edges one by one below
-        smooth = None
     checker = space.checker
-    if smooth is not None and all(checker.check_edge(a, b).ok
-                                  for a, b in zip(smooth.positions[:-1], smooth.positions[1:])):
-        return _within_tip_speed(space, smooth, tip_speed)
+    refined = path
+    for _ in range(SPLINE_REFINEMENTS + 1):
+        try:
+            smooth = _sample(_toppra(refined, velocity_limit, acceleration_limit), period, joints=joints)
+        except TimeParameterizationError:   # toppra can fail on the spline: the edges one by one below
+            break
+        if all(checker.check_edge(a, b).ok for a, b in zip(smooth.positions[:-1], smooth.positions[1:])):
+            return _within_tip_speed(space, smooth, tip_speed)
+        # Halved edges (their midpoints lie on the certified straight edges) pull the spline closer.
+        middles = (refined[:-1] + refined[1:]) / 2
+        refined = np.insert(refined, np.arange(1, len(refined)), middles, axis=0)
     pieces, t0 = [], 0.0
     for q0, q1 in zip(path[:-1], path[1:]):
         piece = _sample(_toppra(np.array([q0, q1]), velocity_limit, acceleration_limit), period, t0, joints)
