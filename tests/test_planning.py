@@ -19,7 +19,7 @@ def planners(robot):
     strict = RcmPlanner(PlannerSettings.load(), robot)
     report = RcmPlanner(PlannerSettings.from_dict({**PlannerSettings.load().__dict__, "problem": "seed_report",
                                                    "checks": {}}), robot)
-    return {"seed_strict": strict, "seed_report": report}
+    return {"seed_patient": strict, "seed_report": report}
 
 
 def independent_max_rcm_error(robot, positions, point, per_edge=50):
@@ -31,7 +31,7 @@ def independent_max_rcm_error(robot, positions, point, per_edge=50):
     return worst
 
 
-@pytest.mark.parametrize("problem", ["seed_strict", "seed_report"])
+@pytest.mark.parametrize("problem", ["seed_patient", "seed_report"])
 @pytest.mark.parametrize("name", sorted(PLANNERS))
 def test_each_planner_solves_the_seed_problems(robot, planners, problem, name):
     planner = planners[problem]
@@ -55,12 +55,12 @@ def test_each_planner_solves_the_seed_problems(robot, planners, problem, name):
     assert metrics.max_rcm_error <= p.constraint.tolerance
     if name == "rrt_connect":
         assert metrics.distance_to_goal < 1e-9
-        if problem == "seed_strict":   # seed_report's raw start itself is 10.8 mm off the RCM
+        if problem == "seed_patient":   # seed_report's raw start itself is 10.8 mm off the RCM
             assert metrics.max_rcm_error < 1e-4
 
 
 def test_trajectory_respects_the_limits_and_times_increase(robot, planners):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     trajectory = planner.plan(PlanRequest(start=p.start, goal=p.goal, seed=1)).trajectory
     assert np.all(np.diff(trajectory.times) > 0) and trajectory.times[0] == 0.0
@@ -73,7 +73,7 @@ def test_trajectory_respects_the_limits_and_times_increase(robot, planners):
 
 @pytest.mark.parametrize("name", ["rrt", "rrt_connect", "informed_rrt_star"])
 def test_same_seed_same_plan(planners, name):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     first, second = (planner.plan(PlanRequest(planner=name, start=p.start, goal=p.goal, seed=7)) for _ in range(2))
     assert first.success and second.success
@@ -92,7 +92,7 @@ def test_projection_option_puts_the_star_planners_on_the_manifold(robot):
 
 
 def test_iteration_limit_gives_no_solution_with_the_best_distance(planners):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, max_iterations=5, seed=1))
     assert not result.success and result.code == ErrorCode.NO_SOLUTION
@@ -100,7 +100,7 @@ def test_iteration_limit_gives_no_solution_with_the_best_distance(planners):
 
 
 def test_time_limit_gives_no_solution(planners):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     result = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, time_limit=0.01,
                                       max_iterations=100000, seed=1))
@@ -108,7 +108,7 @@ def test_time_limit_gives_no_solution(planners):
 
 
 def test_goal_tip_is_solved_by_ik_under_the_rcm(robot, planners):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     data = robot.create_data()
     target = data.tool(p.goal)[1]
@@ -136,7 +136,7 @@ def test_goal_tip_is_solved_by_ik_under_the_rcm(robot, planners):
     ({"start": None}, ErrorCode.NO_JOINT_STATE, "joint state"),
 ])
 def test_bad_requests_get_specific_codes(planners, request_args, code, words):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     args = {"start": p.start, "goal": p.goal, "seed": 1, **request_args}
     if isinstance(args["start"], str):
@@ -147,8 +147,25 @@ def test_bad_requests_get_specific_codes(planners, request_args, code, words):
 
 
 def test_a_request_constraint_replaces_the_default(planners):
-    planner = planners["seed_strict"]
+    planner = planners["seed_patient"]
     p = planner.problem
     loose = RcmConstraint(point=p.constraint.point, tolerance=0.02)
     result = planner.plan(PlanRequest(planner="rrt_connect", start=p.start_raw, goal=p.goal, constraint=loose, seed=1))
+    assert result.success, result.message
+
+
+def test_execution_margin_keeps_plans_inside_the_tolerance_unless_the_start_is_not(robot, planners):
+    planner = planners["seed_patient"]
+    margin, p = planner.settings.execution_margin, planner.problem
+    tolerance = p.constraint.tolerance
+    assert margin > 0.0
+    result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, seed=2))
+    assert result.success, result.message
+    assert independent_max_rcm_error(robot, result.trajectory.positions, p.constraint.point) <= tolerance - margin
+    # A start between tolerance - margin and the tolerance is valid: the plan then keeps the tolerance.
+    checker = planner.checker()
+    start = next(q for q in (p.start + s * (p.start_raw - p.start) for s in np.linspace(0, 1, 101))
+                 if tolerance - margin < tool_geometry(*robot.create_data().tool(q), p.constraint.point).rcm_distance)
+    assert checker.check(start).ok, checker.check(start).message()
+    result = planner.plan(PlanRequest(planner="rrt_connect", start=start, goal=p.goal, seed=1))
     assert result.success, result.message

@@ -10,6 +10,9 @@ planner_node:
     trajectory_period: 0.02         # s between trajectory points
     shortcut_attempts: 60
     densify_gap: 0.05               # rad: longest edge before time parameterization
+    # m: plans keep the RCM error this far inside the tolerance (when start and goal allow), so that
+    # the simulator's tracking error (0.2-0.7 mm at the tool) keeps the executed motion within it.
+    execution_margin: 0.001
     # /rcm_planner/plan_insertion: defaults of approach_distance / insertion_depth (requests with 0),
     # the tip's speed and acceleration along the insertion axis, and the spacing of its IK solutions.
     approach_distance: 0.05         # m

@@ -82,7 +82,8 @@ def environment() -> dict:
 # -- our planners ---------------------------------------------------------------------------------
 def make_planner(problem: str, robot: RobotModel) -> RcmPlanner:
     # checks={}: the problem's own checks apply (planner_node.yaml turns every check on).
-    return RcmPlanner(replace(PlannerSettings.load(), problem=problem, checks={}), robot)
+    # No execution margin: the same tolerance as OMPL's side of the comparison and the seed's experiment.
+    return RcmPlanner(replace(PlannerSettings.load(), problem=problem, checks={}, execution_margin=0.0), robot)
 
 
 def problem_checker(planner: RcmPlanner) -> ValidityChecker:

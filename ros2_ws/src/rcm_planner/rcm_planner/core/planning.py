@@ -66,6 +66,9 @@ class PlannerSettings:
     trajectory_period: float = 0.02
     shortcut_attempts: int = 60
     densify_gap: float = 0.05
+    # m: searches keep the RCM error (and the port crossing) this far inside the tolerance, so that
+    # the servo's tracking error on top still keeps the executed motion within it.
+    execution_margin: float = 0.0
     # Insertion / retraction (plan_insertion): defaults of the request fields, and the straight phase.
     approach_distance: float = 0.05     # m: tip stops this far outside the port before insertion
     insertion_depth: float = 0.10       # m: tip depth past the port
@@ -174,7 +177,12 @@ class RcmPlanner:
         self.checks = replace(self.problem.checks, **self.settings.checks)
         if self.settings.default_planner not in PLANNERS:
             raise ValueError(f"default_planner {self.settings.default_planner!r} is not one of {sorted(PLANNERS)}")
+        margin = self.settings.execution_margin
+        if not 0.0 <= margin < self.problem.constraint.tolerance:
+            raise ValueError(f"execution_margin must be in [0, the tolerance {self.problem.constraint.tolerance:g} m), "
+                             f"got {margin}")
         self._default_checker = self._checker(self.problem.constraint)
+        self._default_search_checker = self._search_checker(self.problem.constraint)
 
     @property
     def default_constraint(self) -> RcmConstraint:
@@ -211,6 +219,12 @@ class RcmPlanner:
 
     def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
         return ValidityChecker(self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles)
+
+    def _search_checker(self, constraint: RcmConstraint) -> ValidityChecker:
+        margin = self.settings.execution_margin
+        if margin <= 0.0 or margin >= constraint.tolerance:
+            return self._checker(constraint)
+        return self._checker(replace(constraint, tolerance=constraint.tolerance - margin))
 
     def planner_settings(self, name: str) -> dict:
         merged = dict(self.problem.planner_settings) if name != "rrt_connect" else {}
@@ -253,8 +267,14 @@ class RcmPlanner:
                 hint = " (the needle is outside the patient: insert it first with /rcm_planner/plan_insertion)"
             raise PlanError(ErrorCode.INVALID_START, f"start violates {report.message()}{hint}")
         goal = self._goal(request, checker, start, request.seed)
+        # The execution margin applies when the start and goal allow it (a start measured 9.5 mm off the
+        # port under a 10 mm tolerance does not): then the plan keeps the tolerance itself.
+        search_checker = self._default_search_checker if request.constraint is None else \
+            self._search_checker(constraint)
+        if not (search_checker.is_valid(start) and search_checker.is_valid(goal)):
+            search_checker = checker
 
-        space = ConstrainedSpace(checker, projection=bool(settings.get("projection", name == "rrt_connect")))
+        space = ConstrainedSpace(search_checker, projection=bool(settings.get("projection", name == "rrt_connect")))
         task = PlanningTask(start=start, goal=goal, goal_tolerance=goal_tolerance, max_iterations=max_iterations,
                             time_limit=time_limit, step_size=step, seed=request.seed)
         trajectory, search, search_time = self.search_and_time(name, space, task, settings, started)
