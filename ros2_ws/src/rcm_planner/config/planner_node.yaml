@@ -11,8 +11,8 @@ planner_node:
     shortcut_attempts: 60
     densify_gap: 0.05               # rad: longest edge before time parameterization
     # m: plans keep the RCM error this far inside the tolerance (when start and goal allow), so that
-    # the simulator's tracking error (0.2-0.7 mm at the tool) keeps the executed motion within it.
-    execution_margin: 0.001
+    # the simulator's tracking error (about 0.25 mm at the tool, measured) keeps the executed motion within it.
+    execution_margin: 0.0005
     # /rcm_planner/plan_insertion: defaults of approach_distance / insertion_depth (requests with 0),
     # the tip's speed and acceleration along the insertion axis, and the spacing of its IK solutions.
     approach_distance: 0.05         # m
