@@ -240,7 +240,7 @@ def main(args) -> int:
                 bringup.start(name, command)
             demo.wait_ready()
             # From outside the body through the port, then under the RCM to the seed's start.
-            runs.append(demo.hybrid("insertion", goal=problem.start))
+            runs.append(demo.hybrid("insertion", start=demo.states.latest(), goal=problem.start))
             _print_hybrid(runs[-1])
             for planner in PLANNERS:
                 row = demo.run(planner)

@@ -38,7 +38,7 @@ from .markers import plan_markers
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
-JOINT_STATE_WAIT = 2.0        # s to wait for one when a request needs it (e.g. just after bring-up)
+JOINT_STATE_WAIT = 5.0        # s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
 EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
 SIMULATOR_SILENCE = 1.5       # s without /joint_states during an execution: the simulator stopped
 EXECUTION_POLL = 0.1          # s between checks for the simulator while waiting for its result

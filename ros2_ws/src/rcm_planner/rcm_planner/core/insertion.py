@@ -36,7 +36,8 @@ from .robot import RobotData
 MAX_APPROACH_DISTANCE = 0.5   # m
 TILT_STEP = math.radians(15.0)  # rings of tilted insertion axes tried when the normal is not reachable
 AZIMUTHS = 6                    # axes per ring
-MAX_AXES = 12                   # insertion axes tried at most (each costs an IK and a line)
+MAX_AXES = 25                   # insertion axes tried at most: the normal and four rings (to 60 deg)
+APPROACH_RESTARTS = 8           # random IK restarts per axis, after the seeds (start, pose continuation)
 LINE_TOLERANCE = 1e-9           # m: IK residual of every configuration on the insertion line
 LINE_ITERATIONS = 20
 FREE_SPACE_PLANNER = "rrt_connect"
@@ -186,11 +187,15 @@ class InsertionPlanner:
         if not report.ok:
             raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, checkers, start))
         rng = np.random.default_rng(seed if seed else None)
-        line, axis, reasons = None, None, []
+        line, reasons, tilt = None, [], 0.0
+        inward = -constraint.outward_normal
         for axis in insertion_axes(constraint):
+            if reasons and time.perf_counter() > deadline:
+                break
+            tilt = max(tilt, math.acos(max(-1.0, min(1.0, float(axis @ inward)))))
             target = constraint.point - approach * axis
             seeds = [q for q in (self._pose_continuation(start, target, axis), start) if q is not None]
-            ik = solve_tip_ik(outside, target, seeds, rng)
+            ik = solve_tip_ik(outside, target, seeds, rng, random_restarts=APPROACH_RESTARTS)
             if ik.q is None:
                 reasons.append(f"approach pose: {ik.reason}")
                 continue
@@ -199,14 +204,13 @@ class InsertionPlanner:
                 break
             except PlanError as error:
                 reasons.append(f"insertion: {error}")
-            if time.perf_counter() > deadline:
-                break
         if line is None:
             tried = f"{len(reasons)} insertion ax{'i' if len(reasons) == 1 else 'e'}s"
             raise PlanError(ErrorCode.PORT_UNREACHABLE,
-                            f"port unreachable along {tried} within {math.degrees(constraint.max_tilt):.0f} deg of "
-                            f"the inward normal (approach_distance {approach:g} m, insertion_depth {depth:g} m); "
-                            f"first: {reasons[0]}")
+                            f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} deg from the "
+                            f"inward normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, "
+                            f"approach_distance {approach:g} m, insertion_depth {depth:g} m); along the normal: "
+                            f"{reasons[0]}")
         phases = [("approach", *self._free_motion(start, line[0], checkers, free_planner, seed, started,
                                                   deadline, "the approach pose")),
                   ("insertion", self._time_line(line, constraint.point, axis, checkers), None)]
