@@ -30,6 +30,17 @@ SERVICE = "/rcm_planner/plan"
 INSERTION_SERVICE = "/rcm_planner/plan_insertion"
 
 
+def _with_targets(request, start, goal, goal_tip, constraint):
+    """The fields PlanPath and PlanInsertion requests share; None leaves the node's default."""
+    request.start = [float(v) for v in start] if start is not None else []
+    request.goal = [float(v) for v in goal] if goal is not None else []
+    if goal_tip is not None:
+        request.goal_tip = Point(x=float(goal_tip[0]), y=float(goal_tip[1]), z=float(goal_tip[2]))
+    if constraint is not None:
+        request.rcm = constraint_to_msg(constraint)
+    return request
+
+
 class RcmPlannerClient:
     """Owns a small node; every call blocks until the planner answers or the timeout passes."""
 
@@ -56,13 +67,7 @@ class RcmPlannerClient:
         request = PlanPath.Request(planner=planner, max_iterations=max_iterations, step_size=step_size,
                                    goal_tolerance=goal_tolerance, time_limit=time_limit, seed=seed,
                                    execute=execute)
-        request.start = [float(v) for v in start] if start is not None else []
-        request.goal = [float(v) for v in goal] if goal is not None else []
-        if goal_tip is not None:
-            request.goal_tip = Point(x=float(goal_tip[0]), y=float(goal_tip[1]), z=float(goal_tip[2]))
-        if constraint is not None:
-            request.rcm = constraint_to_msg(constraint)
-        return self.call(request, timeout)
+        return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
     def plan_insertion(self, *, start: Sequence[float] | None = None, constraint: RcmConstraint | None = None,
                        approach_distance: float = 0.0, insertion_depth: float = 0.0,
@@ -75,13 +80,7 @@ class RcmPlannerClient:
         request = PlanInsertion.Request(approach_distance=float(approach_distance),
                                         insertion_depth=float(insertion_depth), planner=planner,
                                         retract=retract, execute=execute, seed=seed, time_limit=float(time_limit))
-        request.start = [float(v) for v in start] if start is not None else []
-        request.goal = [float(v) for v in goal] if goal is not None else []
-        if goal_tip is not None:
-            request.goal_tip = Point(x=float(goal_tip[0]), y=float(goal_tip[1]), z=float(goal_tip[2]))
-        if constraint is not None:
-            request.rcm = constraint_to_msg(constraint)
-        return self.call(request, timeout)
+        return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
     def call(self, request, timeout: float = 120.0):
         """Send a ready-made PlanPath or PlanInsertion request."""

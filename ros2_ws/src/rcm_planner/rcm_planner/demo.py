@@ -264,8 +264,7 @@ def main(args) -> int:
         table = results_table(rows)
         print("\n" + table)
         report += f"\n{table}\n"
-        (out / "results.json").write_text(json.dumps(
-            [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1))
+        _write_json(out / "results.json", rows)
         plot_rcm_error(rows, constraint.tolerance, out / "rcm_error.png")
         goal_tip = RobotModel().create_data().tool(problem.goal)[1]
         for r in rows:
@@ -275,8 +274,7 @@ def main(args) -> int:
         table = hybrid_table(runs)
         print("\n" + table)
         report += f"\n## Insertion and retraction through the port\n\n{table}\n"
-        (out / "insertion.json").write_text(json.dumps(
-            [{k: v for k, v in r.items() if not k.startswith("_")} for r in runs], indent=1))
+        _write_json(out / "insertion.json", runs)
         for r in runs:
             render_strip(np.array(r["_measured"]), out / f"{r['run']}.png", spheres, frames=6,
                          shapes=problem.obstacles)
@@ -292,6 +290,11 @@ def main(args) -> int:
         print(f"rcm demo FAILED: {why}", file=sys.stderr)
         return 1
     return 0
+
+
+def _write_json(path: Path, rows: list[dict]) -> None:
+    """Without the "_" entries (the measured samples behind the plots)."""
+    path.write_text(json.dumps([{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1))
 
 
 def _print_hybrid(run: dict) -> None:
