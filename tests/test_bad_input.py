@@ -26,7 +26,7 @@ from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from conftest import Processes
-from rcm_msgs.srv import PlanPath
+from rcm_msgs.srv import PlanInsertion, PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, load_problem
@@ -187,8 +187,9 @@ def test_bad_request_gets_its_code_and_names_the_field(planner, case):
         assert len(response.trajectory.points) == 0
 
 
-def test_zero_normal_without_tilt_is_a_valid_half_space_free_constraint(planner):
-    """Zero normal = no orientation check (by design), accepted when max_tilt is 0 too."""
+def test_zero_normal_without_tilt_is_a_valid_constraint(planner):
+    """Zero normal and max_tilt: on the patient body (the default scene) the body's surface normal at
+    the port and the default max_tilt; without one, no orientation check."""
     response = planner.client.call(make_request({"rcm": _rcm(outward_normal=[0.0, 0.0, 0.0], max_tilt=0.0)}),
                                    timeout=60)
     assert response.success, response.message
@@ -314,3 +315,49 @@ def test_a_valid_trajectory_still_succeeds_after_the_malformed_ones(sim):
     assert status["state"] == "succeeded", status
     # (the joint states queued before the status may still be on their way: wait for one at the target)
     spin_until(sim, lambda: np.abs(_position(sim.states[-1]) - target).max() < 1e-3, 10, "joint states at the target")
+
+
+HOME = load_problem("seed_patient").home.tolist()
+INSERTION_CASES = {
+    "negative_depth": ({"insertion_depth": -0.1}, R.INVALID_REQUEST, ["insertion_depth", "-0.1"]),
+    "nan_approach_distance": ({"approach_distance": NAN}, R.INVALID_REQUEST, ["approach_distance"]),
+    "start_already_inside": ({"start": STRICT.start.tolist()}, R.INVALID_START, ["already through the port"]),
+    "start_short": ({"start": HOME[:5]}, R.INVALID_START, ["start", "7 joint angles"]),
+    "port_off_the_body": ({"rcm": _rcm(point=[0.9, 0.9, 0.5])}, R.INVALID_REQUEST, ["rcm.point", "not on the surface"]),
+    "goal_tip_nan": ({"goal_tip": [NAN, 0.1, 0.2]}, R.INVALID_GOAL, ["goal_tip", "finite"]),
+    "retract_from_outside": ({"retract": True}, R.INVALID_START, ["retraction", "through the port"]),
+    "unknown_planner": ({"planner": "prm"}, R.UNKNOWN_PLANNER, ["prm"]),
+    "empty_start_no_joint_states": ({"start": []}, R.NO_JOINT_STATE, ["start is empty", "/joint_states"]),
+    "execute_with_simulator_down": ({"execute": True}, R.EXECUTION_FAILED, ["execution failed", "simulator"]),
+}
+
+
+def make_insertion_request(fields: dict) -> PlanInsertion.Request:
+    """A valid insertion from the home pose (short approach and depth, seeded) with `fields` replaced."""
+    values = {"start": HOME, "approach_distance": 0.02, "insertion_depth": 0.03, "seed": 7, **fields}
+    request = PlanInsertion.Request()
+    for key, value in values.items():
+        if key == "rcm":
+            request.rcm = make_request({"rcm": value}).rcm
+        elif key == "goal_tip":
+            request.goal_tip.x, request.goal_tip.y, request.goal_tip.z = map(float, value)
+        else:
+            setattr(request, key, value)
+    return request
+
+
+@pytest.mark.parametrize("case", list(INSERTION_CASES))
+def test_bad_insertion_request_over_dds_gets_its_code(planner, case):
+    fields, code, needles = INSERTION_CASES[case]
+    response = planner.client.call(make_insertion_request(fields), timeout=60)
+    assert planner.process.poll() is None, "planner_node died:\n" + planner.processes.log(planner.process)
+    assert not response.success and response.error_code == code, f"{case}: {response.error_code}: {response.message}"
+    for needle in needles:
+        assert needle in response.message, f"{case}: {needle!r} not in {response.message!r}"
+    assert response.port_crossing_time == -1.0 or code == R.EXECUTION_FAILED
+
+
+def test_a_valid_insertion_over_dds_succeeds_after_the_bad_ones(planner):
+    response = planner.client.call(make_insertion_request({}), timeout=60)
+    assert response.success, response.message
+    assert list(response.phase_names) == ["approach", "insertion"] and response.port_crossing_time > 0.0

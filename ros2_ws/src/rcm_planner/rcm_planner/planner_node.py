@@ -201,6 +201,7 @@ class PlannerNode(Node):
         self._respond(request, response, result, constraint)
 
     def _serve_insertion(self, request: PlanInsertion.Request, response: PlanInsertion.Response) -> None:
+        response.port_crossing_time = -1.0   # until a plan says otherwise
         if (inputs := self._inputs(request, response)) is None:
             return
         constraint, start, goal_tip = inputs
@@ -209,7 +210,6 @@ class PlannerNode(Node):
             insertion_depth=request.insertion_depth, goal=np.array(request.goal) if len(request.goal) else None,
             goal_tip=goal_tip, planner=request.planner, retract=request.retract, seed=request.seed,
             time_limit=request.time_limit))
-        response.port_crossing_time = -1.0
         if result.success:
             response.phase_names, response.phase_starts = list(result.phase_names), list(result.phase_starts)
             response.port_crossing_time = result.port_crossing_time

@@ -169,6 +169,9 @@ class InsertionPlanner:
         if request.retract and request.goal_tip is not None:
             raise PlanError(ErrorCode.INVALID_REQUEST, "goal_tip has no meaning for a retraction: give goal "
                             "(7 joint angles, needle outside the body) to move on to after it, or nothing")
+        if request.goal_tip is not None and not np.all(np.isfinite(np.asarray(request.goal_tip, dtype=float))):
+            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip must be 3 finite coordinates (m), got "
+                            f"{np.asarray(request.goal_tip, dtype=float).tolist()}")
         checkers = {mode: planner.checker(constraint, mode) for mode in ("through_port", "outside", "on_axis")}
         deadline = started + time_limit
         if request.retract:
