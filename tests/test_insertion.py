@@ -254,3 +254,10 @@ def test_executed_insertion_and_retraction_enter_the_body_only_through_the_port(
 def test_plan_path_from_outside_the_body_points_to_the_insertion_service():
     result = PLANNER.plan(PlanRequest(start=PROBLEM.home, goal=PROBLEM.goal, seed=1))
     assert result.code == ErrorCode.INVALID_START and "plan_insertion" in result.message, result.message
+
+
+def test_port_checks_need_the_tilt_check():
+    from dataclasses import replace
+    from rcm_planner.core import ValidityChecker
+    with pytest.raises(ValueError, match="checks.orientation must be on"):
+        ValidityChecker(PLANNER.robot, PORT, replace(PLANNER.checks, orientation=False), PROBLEM.obstacles)

@@ -116,3 +116,19 @@ def test_bad_requests_get_codes_and_the_node_keeps_serving(planner):
     assert no_sim.error_code == PlanPath.Response.EXECUTION_FAILED and "simulator" in no_sim.message
     good = client.plan(start=strict.start, goal=strict.goal, planner="rrt", seed=2)
     assert good.success, good.message
+
+
+@pytest.mark.parametrize("parameter, words", [
+    ("problem:=no_such_problem", ["problem 'no_such_problem' not found", "seed_patient"]),
+    ("checks.orientation:=false", ["checks.orientation must be on", "torso"]),
+])
+def test_bad_parameters_stop_the_node_with_one_clear_line(parameter, words):
+    import subprocess
+    from rcm_planner.bringup import executable
+    run = subprocess.run([str(executable("rcm_planner", "planner_node")), "--ros-args", "-p", parameter],
+                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    output = run.stdout + run.stderr
+    assert run.returncode == 1, output
+    assert "Traceback" not in output and "cannot start" in output, output
+    for word in words:
+        assert word in output, output

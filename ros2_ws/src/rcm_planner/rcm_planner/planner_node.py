@@ -16,6 +16,7 @@ Requests are served concurrently (reentrant callback group, multi-threaded execu
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 
@@ -301,7 +302,7 @@ def _spin(executor) -> None:
         pass
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     rclpy.init(args=args)
     node = None
     try:
@@ -314,13 +315,17 @@ def main(args=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:   # bad parameters or problem file: one clear line, no traceback
+        rclpy.logging.get_logger("planner_node").fatal(f"cannot start: {error}")
+        return 1
     finally:
         if node is not None:
             node.state_listener.destroy_node()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

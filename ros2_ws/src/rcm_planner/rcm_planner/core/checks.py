@@ -129,6 +129,8 @@ class ValidityChecker:
         if self.patient is not None and settings.needle == "through_port":
             if violation := port_violation(self.patient, constraint):
                 raise ConstraintError(violation)
+            if not settings.orientation:   # port_crossing's motion bound relies on max_tilt holding
+                raise ValueError(f"checks.orientation must be on with a patient body ({self.patient.name!r})")
         self._local = threading.local()
         self._build_rows()
         self._build_collision_model()
