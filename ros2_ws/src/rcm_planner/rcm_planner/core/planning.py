@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .checks import ValidityChecker
+from .checks import NEEDLE_MODES, ValidityChecker
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
@@ -181,7 +181,7 @@ class RcmPlanner:
         if not 0.0 <= margin < self.problem.constraint.tolerance:
             raise ValueError(f"execution_margin must be in [0, the tolerance {self.problem.constraint.tolerance:g} m), "
                              f"got {margin}")
-        self._default_checker = self._checker(self.problem.constraint)
+        self._default_checkers = {mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES}
         self._default_search_checker = self._search_checker(self.problem.constraint)
 
     @property
@@ -213,9 +213,9 @@ class RcmPlanner:
     def checker(self, constraint: RcmConstraint | None = None, needle: str = "through_port") -> ValidityChecker:
         """The checks of the scene for `constraint` (None = the default) with the needle in the given
         mode (checks.NEEDLE_MODES)."""
-        if constraint is None and needle == "through_port":
-            return self._default_checker
-        return self._checker(constraint or self.default_constraint, needle)
+        if constraint is None or constraint is self.default_constraint:
+            return self._default_checkers[needle]
+        return self._checker(constraint, needle)
 
     def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
         return ValidityChecker(self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles)
@@ -246,7 +246,7 @@ class RcmPlanner:
                             f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
         settings = self.planner_settings(name)
         constraint = self.request_constraint(request.constraint)
-        checker = self._default_checker if request.constraint is None else self._checker(constraint)
+        checker = self.checker(constraint)
         if request.start is None:
             raise PlanError(ErrorCode.NO_JOINT_STATE, "no start given and no current joint state")
         start = _configuration(request.start, "start", ErrorCode.INVALID_START, robot)
