@@ -261,3 +261,17 @@ def test_port_checks_need_the_tilt_check():
     from rcm_planner.core import ValidityChecker
     with pytest.raises(ValueError, match="checks.orientation must be on"):
         ValidityChecker(PLANNER.robot, PORT, replace(PLANNER.checks, orientation=False), PROBLEM.obstacles)
+
+
+def test_rcm_check_reports_the_needle_modes():
+    import subprocess
+    from rcm_planner.bringup import executable
+    rcm = str(executable("rcm_planner", "rcm"))
+    outside = subprocess.run([rcm, "check", "--problem", "seed_patient", "--needle", "outside"],
+                             capture_output=True, text=True, timeout=60)
+    assert outside.returncode == 0 and "(needle outside)" in outside.stdout and "torso" in outside.stdout, outside
+    inside = subprocess.run([rcm, "check", "--problem", "seed_patient", "--needle", "outside",
+                             "--q", *map(str, PROBLEM.start)], capture_output=True, text=True, timeout=60)
+    assert inside.returncode == 1 and "FAIL obstacles" in inside.stdout and "torso / needle_1" in inside.stdout
+    through = subprocess.run([rcm, "check", "--problem", "seed_patient"], capture_output=True, text=True, timeout=60)
+    assert through.returncode == 0 and "port_crossing" in through.stdout and "tip_in_body" in through.stdout

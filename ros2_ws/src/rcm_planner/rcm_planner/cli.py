@@ -3,8 +3,9 @@
   rcm demo                 the main job: plan, execute in MuJoCo, record, report (out/demo/)
   rcm bringup              simulator + planner + recorder as processes; Ctrl-C stops all
   rcm selftest             kinematics cross-check and every check on the seed problems
-  rcm check [--problem P] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
+  rcm check [--problem P] [--needle MODE] [--q Q1..Q7 | --deg D1..D7]   every check of one configuration
   rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
+  rcm insert [--retract] [--goal ... | --goal-tip X Y Z] [options]   call the insertion service
   rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
   rcm replay BAG / rcm inspect BAG / rcm bag repair PATH   recorded MCAP bags
 """
@@ -16,6 +17,7 @@ import sys
 import numpy as np
 
 from . import bench, bringup, demo
+from .core.checks import NEEDLE_MODES
 from .bag.cli import add_bag_commands
 
 
@@ -65,6 +67,7 @@ def self_test() -> int:
 
 
 def check_configuration(args) -> int:
+    from dataclasses import replace
     from .core import RobotModel, ValidityChecker, load_problem
     problem = load_problem(args.problem)
     if args.q is not None:
@@ -72,10 +75,11 @@ def check_configuration(args) -> int:
     elif args.deg is not None:
         q = np.radians(args.deg)
     else:
-        q = problem.start
-    checker = ValidityChecker(RobotModel(), problem.constraint, problem.checks, problem.obstacles)
+        q = problem.start if args.needle == "through_port" or problem.home is None else problem.home
+    checker = ValidityChecker(RobotModel(), problem.constraint, replace(problem.checks, needle=args.needle),
+                              problem.obstacles)
     report = checker.check(q)
-    _print_report(f"{problem.name}, q = {np.round(q, 6).tolist()} rad", report)
+    _print_report(f"{problem.name} (needle {args.needle}), q = {np.round(q, 6).tolist()} rad", report)
     return 0 if report.ok else 1
 
 
@@ -146,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     check = commands.add_parser("check", help="run every check on one configuration")
     check.set_defaults(handler=check_configuration)
     check.add_argument("--problem", default="seed_strict", help="problem name or YAML path")
+    check.add_argument("--needle", default="through_port", choices=NEEDLE_MODES,
+                       help="through_port: under the RCM (default); outside: before insertion, the needle "
+                       "clears the body; on_axis: the checks of the insertion line")
     where = check.add_mutually_exclusive_group()
     where.add_argument("--q", type=float, nargs=7, metavar="RAD", help="joint angles [rad]")
     where.add_argument("--deg", type=float, nargs=7, metavar="DEG", help="joint angles [deg]")
