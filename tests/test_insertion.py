@@ -106,6 +106,20 @@ def test_insertion_continues_under_the_rcm_and_retracts_the_same_way(inserted):
     assert_only_through_the_port(back.trajectory.positions, "retraction")
 
 
+def test_retraction_turns_the_needle_about_the_port_when_its_own_axis_is_out_of_reach():
+    # Pulling straight out along this needle's axis would stretch the elbow beyond the arm's reach.
+    start = np.array([0.658841305115, 0.571382130647, -0.12361847774, -0.416009272431, 0.05596273645,
+                      1.547342730632, -0.260891457766])
+    assert PLANNER.checker().check(start).ok
+    result = INSERTION.plan(InsertionRequest(start=start, retract=True, seed=5))
+    assert result.success, result.message
+    assert result.phase_names == ["rcm_motion", "retraction"]
+    assert result.through_port[0] == 0 and result.port_crossing_time > result.phase_starts[1]
+    assert result.metrics.max_rcm_error <= PORT.tolerance
+    assert BODY.depth_value(tips(result.trajectory.positions[-1:])[0]) > 1.0
+    assert_only_through_the_port(result.trajectory.positions, "turned retraction")
+
+
 def test_port_crossing_check_rejects_entering_beside_the_port():
     """A needle whose axis passes within the tolerance of the port but, tilted, enters the body
     further than the tolerance from it, fails port_crossing (not rcm)."""

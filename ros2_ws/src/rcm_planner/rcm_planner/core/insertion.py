@@ -13,7 +13,9 @@ is not reachable.
 
 Retraction (retract: true) reverses it: from a configuration with the needle through the port, out
 along the needle's own axis until the tip is `approach_distance` outside (retraction), then free-space
-to `goal`, when one is given (departure).
+to `goal`, when one is given (departure). When the arm cannot pull the needle out along its own axis
+(reach, collisions), an RCM motion first turns it about the port to an insertion axis it can leave
+along (rcm_motion, retraction, departure).
 """
 from __future__ import annotations
 
@@ -78,7 +80,7 @@ class InsertionResult:
             return -1.0
         first, last = self.through_port
         times = self.trajectory.times
-        if self.phase_names and self.phase_names[0] == "retraction":
+        if "retraction" in self.phase_names:
             return float(times[min(last, len(times) - 1)])
         return float(times[first])
 
@@ -239,12 +241,43 @@ class InsertionPlanner:
         # Out along the needle's own axis: its point nearest the port stays where it is.
         anchor = base + float((constraint.point - base) @ axis) * axis
         inserted = float((tip - anchor) @ axis)
-        line = self._line(start, anchor, axis, inserted, -approach, checkers)
-        phases = [("retraction", self._time_line(line, anchor, axis, checkers), None)]
+        phases = []
+        try:
+            line = self._line(start, anchor, axis, inserted, -approach, checkers)
+        except PlanError as straight:
+            # Along its own axis the needle cannot come out (the arm's reach, a collision): turn it about
+            # the port first, under the RCM, to an axis it can leave along, as an insertion would enter.
+            line, axis, motion = self._turn_for_retraction(start, constraint, checkers, inserted, approach, seed,
+                                                           deadline, straight)
+            anchor = constraint.point
+            phases.append(("rcm_motion", motion.trajectory, motion.search))
+        phases.append(("retraction", self._time_line(line, anchor, axis, checkers), None))
         if goal is not None:
             phases.append(("departure", *self._free_motion(line[-1], goal, checkers, free_planner, seed, started,
                                                            deadline, "the goal")))
         return phases, axis
+
+    def _turn_for_retraction(self, start, constraint, checkers, depth, approach, seed, deadline, straight):
+        """The first insertion axis (normal, then tilted rings) with a configuration at the needle's
+        depth from which the needle comes out along it, and an RCM motion from the start to it."""
+        rng = np.random.default_rng(seed if seed else None)
+        for axis in insertion_axes(constraint):
+            if time.perf_counter() > deadline:
+                break
+            ik = solve_tip_ik(checkers["through_port"], constraint.point + depth * axis, [start], rng,
+                              random_restarts=APPROACH_RESTARTS)
+            if ik.q is None:
+                continue
+            try:
+                line = self._line(ik.q, constraint.point, axis, depth, -approach, checkers)
+            except PlanError:
+                continue
+            motion = self.planner.plan(PlanRequest(start=start, goal=ik.q, constraint=constraint, seed=seed,
+                                                   time_limit=max(1e-3, deadline - time.perf_counter())))
+            if motion.success:
+                return line, axis, motion
+        raise PlanError(ErrorCode.NO_SOLUTION, f"the needle cannot come out along its axis ({straight}), nor "
+                        f"along an axis within rcm.max_tilt of the inward normal it could turn to under the RCM")
 
     def _pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
         """An IK seed for the approach pose connected to the start: the tool pose moved in steps from
