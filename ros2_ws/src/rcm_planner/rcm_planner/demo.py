@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .bringup import Bringup, standard_nodes
-from .core import PlannerSettings, RcmPlanner, RobotModel, tool_geometry
+from .core import RcmPlanner, RobotModel, tool_geometry
 from .core.insertion import body_entry_violation
 
 PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
