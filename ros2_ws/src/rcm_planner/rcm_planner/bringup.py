@@ -156,16 +156,13 @@ class Bringup:
 
 
 def problem_file() -> Path:
-    """The planner's default problem file (`problem` in config/planner_node.yaml), found the way
-    core.load_problem finds it: a name in the config directory, or a path."""
-    from .core import PlannerSettings, config_dir
-    name = PlannerSettings.load().problem
-    path = Path(name)
-    if path.suffix not in (".yaml", ".yml"):
-        path = config_dir() / f"{name}.yaml"
-    if not path.is_file():
-        raise FileNotFoundError(f"the planner's problem {name!r} has no file {path}")
-    return path
+    """The planner's default problem file (`problem` in config/planner_node.yaml)."""
+    from .core import PlannerSettings, ProblemError
+    from .core.problem import problem_path
+    try:
+        return problem_path(PlannerSettings.load().problem)
+    except ProblemError as error:
+        raise FileNotFoundError(f"the planner's {error}") from error
 
 
 def standard_nodes(real_time_factor: float = 1.0, record: bool = True, bag_dir: str | None = None,

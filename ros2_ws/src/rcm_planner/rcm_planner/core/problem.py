@@ -58,14 +58,20 @@ def _configuration(section: dict, where: str) -> tuple[np.ndarray, np.ndarray | 
     return q, raw
 
 
-def load_problem(name_or_path: str | os.PathLike) -> Problem:
-    """Load a problem by name (a YAML in the config directory, e.g. 'seed_strict') or by path."""
+def problem_path(name_or_path: str | os.PathLike) -> Path:
+    """The file of a problem given by name (a YAML in the config directory, e.g. 'seed_strict') or path."""
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
         path = config_dir() / f"{name_or_path}.yaml"
     if not path.is_file():
         known = ", ".join(available_problems()) or "none"
         raise ProblemError(f"problem {name_or_path!r} not found (looked for {path}; known: {known})")
+    return path
+
+
+def load_problem(name_or_path: str | os.PathLike) -> Problem:
+    """Load a problem by name (a YAML in the config directory, e.g. 'seed_strict') or by path."""
+    path = problem_path(name_or_path)
     try:
         data = yaml.safe_load(path.read_text())
         start, start_raw = _configuration(data.get("start"), f"{path.name}: start")
