@@ -150,3 +150,11 @@ def test_bringup_scene_argument_is_what_the_sim_reads(processes):
         assert process.poll() is None and time.monotonic() < deadline, processes.log(process)
         time.sleep(0.1)
     assert f"scene: table, torso from {problem_file()}" in processes.log(process)
+
+
+def test_bringup_home_starts_the_sim_with_the_needle_outside():
+    from rcm_planner.bringup import home_params
+    from rcm_planner.core import load_problem
+    home = load_problem(problem_file()).home
+    sim_command = dict(standard_nodes(record=False, sim_params=home_params()))["sim"]
+    assert "initial_positions:=[" + ",".join(str(v) for v in home.tolist()) + "]" in sim_command

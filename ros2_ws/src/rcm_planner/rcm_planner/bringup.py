@@ -200,9 +200,20 @@ def _reads_as(text: str):
         return None
 
 
+def home_params() -> dict:
+    """Simulator parameters that start the robot at the planner problem's `home` pose (needle outside
+    the patient), ready for /rcm_planner/plan_insertion."""
+    from .core import load_problem
+    problem = load_problem(problem_file())
+    if problem.home is None:
+        raise FileNotFoundError(f"the planner's problem {problem.name!r} has no home pose ({problem_file()})")
+    return {"initial_positions": problem.home.tolist()}
+
+
 def main(args) -> int:
     try:
-        nodes = standard_nodes(args.real_time_factor, record=not args.no_recorder, bag_dir=args.bag_dir)
+        nodes = standard_nodes(args.real_time_factor, record=not args.no_recorder, bag_dir=args.bag_dir,
+                               sim_params=home_params() if args.home else None)
     except FileNotFoundError as error:
         print(f"rcm bringup: error: {error}", file=sys.stderr)
         return 2
@@ -220,4 +231,6 @@ def add_command(subparsers) -> None:
     bringup.add_argument("--real-time-factor", type=float, default=1.0, help="simulator speed (0 = as fast as possible)")
     bringup.add_argument("--no-recorder", action="store_true", help="do not record a bag")
     bringup.add_argument("--bag-dir", help="recorder output directory (default out/bags/<timestamp>)")
+    bringup.add_argument("--home", action="store_true", help="start the robot at the problem's home pose, "
+                         "the needle outside the patient (default: the seed's start, needle inserted)")
     bringup.set_defaults(handler=main)
