@@ -107,7 +107,9 @@ class Bringup:
     def watch(self) -> int:
         """Block until Ctrl-C / SIGTERM (exit 0) or until a node dies (exit 1)."""
         stop = threading.Event()
-        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        # SIGINT too, explicitly: a bring-up started in the background of a script inherits SIGINT
+        # ignored, and Python then raises no KeyboardInterrupt.
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             while not stop.is_set():
                 node = self.dead()
@@ -117,10 +119,9 @@ class Bringup:
                     return 1
                 stop.wait(0.2)
             return 0
-        except KeyboardInterrupt:
-            return 0
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
     def _say(self, text: str) -> None:
         with self._print_lock:
