@@ -43,6 +43,7 @@ JOINT_STATE_WAIT = 5.0        # s to wait for one when a request needs it (just 
 EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
 SIMULATOR_SILENCE = 1.5       # s without /joint_states during an execution: the simulator stopped
 EXECUTION_POLL = 0.1          # s between checks for the simulator while waiting for its result
+SUBSCRIBER_WAIT = 3.0         # s for the simulator's /iiwa/joint_trajectory subscription to be discovered
 TERMINAL_STATES = {"succeeded", "rejected", "preempted"}
 
 
@@ -244,8 +245,13 @@ class PlannerNode(Node):
 
     def _execute(self, trajectory: JointTrajectory, duration: float) -> tuple[bool, str]:
         """Send to the controller and, when it reports status, wait for the outcome."""
-        if self._command_pub.get_subscription_count() == 0:
-            return False, "execution failed: nothing subscribes to /iiwa/joint_trajectory (is the simulator running?)"
+        # Right after bring-up, discovery may not have matched the simulator's subscription yet.
+        waited_until = time.monotonic() + SUBSCRIBER_WAIT
+        while self._command_pub.get_subscription_count() == 0:
+            if time.monotonic() > waited_until:
+                return False, (f"execution failed: nothing subscribes to /iiwa/joint_trajectory within "
+                               f"{SUBSCRIBER_WAIT:g} s (is the simulator running?)")
+            time.sleep(EXECUTION_POLL)
         command = JointTrajectory(joint_names=trajectory.joint_names, points=trajectory.points)
         # header.stamp zero: start on receipt, as joint_trajectory_controller does.
         with self._status:
