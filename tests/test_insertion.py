@@ -31,8 +31,9 @@ def tips(positions):
 
 def assert_only_through_the_port(positions, what, constraint=None):
     on_axis = PLANNER.checker(constraint and PLANNER.request_constraint(constraint), "on_axis")
+    data = PLANNER.robot.create_data()
     for i, q in enumerate(positions):
-        violation = body_entry_violation(on_axis, q)
+        violation = body_entry_violation(on_axis, q, data)
         assert not violation, f"{what}, configuration {i}: {violation}"
 
 
@@ -289,3 +290,28 @@ def test_rcm_check_reports_the_needle_modes():
     assert inside.returncode == 1 and "FAIL obstacles" in inside.stdout and "torso / needle_1" in inside.stdout
     through = subprocess.run([rcm, "check", "--problem", "seed_patient"], capture_output=True, text=True, timeout=60)
     assert through.returncode == 0 and "port_crossing" in through.stdout and "tip_in_body" in through.stdout
+
+
+@pytest.mark.parametrize("entry", [
+    {"name": "b", "type": "box", "center": [0.8, 0.6, 0.3], "size": [0.4, 0.6, 0.3], "rpy": [0.2, -0.1, 0.5]},
+    {"name": "e", "type": "ellipsoid", "center": [0.8, 0.6, 0.3], "radii": [0.2, 0.3, 0.15], "rpy": [0.0, 0.3, 0.2]},
+    {"name": "s", "type": "sphere", "center": [0.8, 0.6, 0.3], "radius": 0.2},
+])
+def test_patient_body_gauge_and_line_entry_match_sampling(entry):
+    """Every patient shape: the closed-form entry point of a segment is where sampling along it first
+    finds the gauge below 1, and the gauge changes no faster than depth_rate."""
+    from rcm_planner.core.obstacles import parse_obstacles
+    body, = parse_obstacles([{**entry, "role": "patient"}])
+    rng = np.random.default_rng(2)
+    for _ in range(60):
+        base, tip = body.center + rng.uniform(-0.6, 0.6, 3), body.center + rng.uniform(-0.3, 0.3, 3)
+        along = np.linspace(0.0, 1.0, 2001)
+        inside = [body.depth_value(base + s * (tip - base)) < 1.0 for s in along]
+        found = body.entry(base, tip)
+        if not any(inside):
+            assert found is None
+            continue
+        first = base + along[inside.index(True)] * (tip - base)
+        assert found is not None and np.linalg.norm(found - first) <= np.linalg.norm(tip - base) / 2000 + 1e-9
+        x, y = base, base + rng.normal(0, 0.01, 3)
+        assert abs(body.depth_value(x) - body.depth_value(y)) <= body.depth_rate * np.linalg.norm(x - y) + 1e-12

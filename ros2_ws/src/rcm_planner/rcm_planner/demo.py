@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .bringup import Bringup, standard_nodes
-from .core import RcmPlanner, RobotModel, tool_geometry
+from .core import RcmPlanner, tool_geometry
 from .core.insertion import body_entry_violation
 
 PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
@@ -157,7 +157,7 @@ class Demo:
             raise RuntimeError(f"{name}: {response.message}")
         times, measured = self.states.between(began, ended + 0.3)
         on_axis = self.planner.checker(None, "on_axis")
-        violations = [v for v in (body_entry_violation(on_axis, q) for q in measured) if v]
+        violations = [v for v in (body_entry_violation(on_axis, q, self.data) for q in measured) if v]
         body, point = self.planner.patient, self.problem.constraint.point
         tools = [self.data.tool(q) for q in measured]
         inside = [tool_geometry(base, tip, point).rcm_distance for base, tip in tools if body.depth_value(tip) < 1.0]
@@ -266,7 +266,7 @@ def main(args) -> int:
         report += f"\n{table}\n"
         _write_json(out / "results.json", rows)
         plot_rcm_error(rows, constraint.tolerance, out / "rcm_error.png")
-        goal_tip = RobotModel().create_data().tool(problem.goal)[1]
+        goal_tip = demo.data.tool(problem.goal)[1]
         for r in rows:
             render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png",
                          [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))], shapes=problem.obstacles)

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import coal
 
-from .constraint import ConstraintError, RcmConstraint, tool_geometry
+from .constraint import ConstraintError, RcmConstraint, check_known_fields, tool_geometry
 from .obstacles import Obstacle, patient_body, port_violation
 from .robot import RobotModel
 
@@ -53,10 +53,7 @@ class CheckSettings:
 
     @classmethod
     def from_dict(cls, values: dict) -> "CheckSettings":
-        unknown = set(values) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown checks: {sorted(unknown)}")
-        return cls(**values)
+        return cls(**check_known_fields(cls, values, "checks"))
 
 
 @dataclass(frozen=True)

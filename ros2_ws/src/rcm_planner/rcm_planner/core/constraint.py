@@ -20,6 +20,14 @@ def _vector(value, name: str) -> np.ndarray:
     return array
 
 
+def check_known_fields(cls, values: dict, what: str, error: type[Exception] = ValueError) -> dict:
+    """values, if every key is a field of the dataclass cls (YAML files, node parameters)."""
+    unknown = set(values) - set(cls.__dataclass_fields__)
+    if unknown:
+        raise error(f"unknown {what}: {sorted(unknown)}")
+    return values
+
+
 @dataclass(frozen=True)
 class RcmConstraint:
     """The port the straight tool passes through, in the robot base frame (SI units).
@@ -61,10 +69,7 @@ class RcmConstraint:
 
     @classmethod
     def from_dict(cls, values: dict) -> "RcmConstraint":
-        known = {"point", "outward_normal", "tolerance", "safety_radius", "max_tilt"}
-        unknown = set(values) - known
-        if unknown:
-            raise ConstraintError(f"unknown rcm fields: {sorted(unknown)}")
+        check_known_fields(cls, values, "rcm fields", ConstraintError)
         if "point" not in values:
             raise ConstraintError("rcm.point is required")
         return cls(**values)

@@ -41,6 +41,21 @@ def tip_residual_jacobian(data: RobotData, q: np.ndarray, target: np.ndarray, po
     return np.concatenate([tip - target, rcm]), np.vstack([tip_jacobian, rcm_jacobian])
 
 
+def track_tip(data: RobotData, q: np.ndarray, target, anchor, *, tolerance: float, iterations: int,
+              damping: float = 1e-10) -> tuple[np.ndarray, float]:
+    """Minimum-norm Gauss-Newton steps from q (the arm moves as little as the task needs) until the tip
+    is at `target` with the axis through `anchor`, within the joint limits. Returns the configuration
+    and its residual [m]; converged when that is <= tolerance."""
+    robot = data.robot
+    for _ in range(iterations):
+        residual, jacobian = tip_residual_jacobian(data, q, target, anchor)
+        if float(np.linalg.norm(residual)) <= tolerance:
+            return q, float(np.linalg.norm(residual))
+        step = -jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping * np.eye(5), residual)
+        q = np.clip(q + step, robot.lower, robot.upper)
+    return q, float(np.linalg.norm(tip_residual_jacobian(data, q, target, anchor)[0]))
+
+
 def solve_tip_ik(checker: ValidityChecker, target, seeds, rng: np.random.Generator, *,
                  random_restarts: int = 30, tolerance: float = 1e-6, max_iterations: int = 50) -> TipIkResult:
     """Damped least squares from each seed (then random restarts) until the tip is within `tolerance`

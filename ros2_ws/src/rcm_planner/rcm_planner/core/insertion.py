@@ -27,7 +27,7 @@ import numpy as np
 
 from .checks import CheckReport, ValidityChecker
 from .constraint import RcmConstraint, tool_geometry
-from .ik import solve_tip_ik, tip_residual_jacobian
+from .ik import solve_tip_ik, track_tip
 from .metrics import PlanMetrics, path_metrics
 from .planners import PLANNERS, ConstrainedSpace, PlanningTask
 from .planning import (ErrorCode, MAX_TIME_LIMIT, PlanError, PlanRequest, RcmPlanner, _bounded, _configuration,
@@ -296,13 +296,9 @@ class InsertionPlanner:
             direction = (start_axis * math.cos(a) + np.cross(turn, start_axis) * math.sin(a) +
                          turn * float(turn @ start_axis) * (1.0 - math.cos(a)))
             target = tip + fraction * (tip_target - tip)
-            for _ in range(LINE_ITERATIONS):
-                residual, jacobian = tip_residual_jacobian(data, q, target, target - 0.3 * direction)
-                if float(np.linalg.norm(residual)) <= 1e-6:
-                    break
-                q = np.clip(q - jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-6 * np.eye(5), residual),
-                            self.robot.lower, self.robot.upper)
-            else:
+            q, residual = track_tip(data, q, target, target - 0.3 * direction, tolerance=1e-6,
+                                    iterations=LINE_ITERATIONS, damping=1e-6)
+            if residual > 1e-6:
                 return None
         return q
 
@@ -342,18 +338,14 @@ class InsertionPlanner:
 
     def _solve_on_line(self, data, q, target, anchor, s) -> np.ndarray:
         robot = self.robot
-        for _ in range(LINE_ITERATIONS):
-            residual, jacobian = tip_residual_jacobian(data, q, target, anchor)
-            if float(np.linalg.norm(residual)) <= LINE_TOLERANCE:
-                return q
-            # Minimum-norm steps: the arm moves as little as the line needs.
-            step = -jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-10 * np.eye(5), residual)
-            q = np.clip(q + step, robot.lower, robot.upper)
+        q, residual = track_tip(data, q, target, anchor, tolerance=LINE_TOLERANCE, iterations=LINE_ITERATIONS)
+        if residual <= LINE_TOLERANCE:
+            return q
         at_limit = [name for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper)
                     if value <= low or value >= high]
         why = f": {', '.join(at_limit)} at {'its limit' if len(at_limit) == 1 else 'their limits'}" if at_limit else ""
         raise PlanError(ErrorCode.NO_SOLUTION, f"at tip depth {s * 1e3:+.1f} mm past the port no configuration "
-                        f"keeps the tip on the line (residual {np.linalg.norm(residual) * 1e3:.3g} mm){why}")
+                        f"keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}")
 
     def _line_checker(self, anchor, axis, checkers) -> _LineChecker:
         data = RobotData(self.robot)
@@ -433,18 +425,18 @@ class InsertionPlanner:
         return 0, next((i for i in range(high - 1, low - 1, -1) if past_port(i)), low - 1) + 1
 
 
-def body_entry_violation(on_axis: ValidityChecker, q) -> str:
+def body_entry_violation(on_axis: ValidityChecker, q, data: RobotData | None = None) -> str:
     """Why configuration q is not "outside the body, or inside it through the port only", or "".
 
     For measured motions (the simulator's joint states): every check but the needle's relation to
     the patient body (on_axis), then that relation by geometry: where the needle's axis enters the
     body must lie within the RCM tolerance of the port, and once the tip is past the port the axis
-    must pass within the tolerance of it."""
+    must pass within the tolerance of it. `data`: scratch data to reuse over many configurations."""
     report = on_axis.check(q)
     if not report.ok:
         return report.message()
     constraint, body = on_axis.constraint, on_axis.patient
-    base, tip = on_axis.robot.create_data().tool(np.asarray(q, dtype=float))
+    base, tip = (data or on_axis.robot.create_data()).tool(np.asarray(q, dtype=float))
     if body is not None and (entry := body.entry(base, tip)) is not None:
         off = float(np.linalg.norm(entry - constraint.point))
         if off > constraint.tolerance:

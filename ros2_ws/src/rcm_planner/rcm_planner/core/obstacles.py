@@ -7,6 +7,7 @@ closed-form quantities of the port checks (is a point inside, where does a line 
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from functools import cached_property
 
 import coal
@@ -38,8 +39,9 @@ class Obstacle(Shape):
 
     # -- the patient body (convex: sphere, ellipsoid, box) ------------------------------------
     def _half_extents(self) -> np.ndarray:
-        return {"sphere": lambda: np.full(3, self.radius), "ellipsoid": lambda: self.radii,
-                "box": lambda: self.size / 2}[self.kind]()
+        if self.kind == "sphere":
+            return np.full(3, self.radius)
+        return self.radii if self.kind == "ellipsoid" else self.size / 2
 
     @cached_property
     def _to_local(self) -> np.ndarray:
@@ -112,7 +114,8 @@ class Obstacle(Shape):
 
 def parse_obstacles(entries, where: str = "scene") -> tuple[Obstacle, ...]:
     """Obstacles from the `obstacles` list of a problem or scene file (raises ObstacleError)."""
-    return tuple(Obstacle(**shape.__dict__) for shape in parse_shapes(entries, where))
+    names = [f.name for f in fields(Shape)]
+    return tuple(Obstacle(**{name: getattr(shape, name) for name in names}) for shape in parse_shapes(entries, where))
 
 
 def patient_body(obstacles) -> Obstacle | None:

@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 
 from .checks import NEEDLE_MODES, ValidityChecker
-from .constraint import RcmConstraint
+from .constraint import RcmConstraint, check_known_fields
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
 from .obstacles import Obstacle, patient_body, port_violation
@@ -86,10 +86,7 @@ class PlannerSettings:
 
     @classmethod
     def from_dict(cls, values: dict) -> "PlannerSettings":
-        unknown = set(values) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown planner settings: {sorted(unknown)}")
-        return cls(**values)
+        return cls(**check_known_fields(cls, values, "planner settings"))
 
 
 @dataclass(frozen=True)
