@@ -12,8 +12,8 @@ the end. Prints a summary; exits 1 when a check fails:
   * resident memory grows by less than --max-rss-growth MB (default 20) over the measured requests
   * the thread (/proc/<pid>/task) and file-descriptor (/proc/<pid>/fd) counts do not grow
   * --clients clients calling at once are all answered
-  * a request that cannot finish (rrt_star, 10**6 iterations) stops at its time_limit:
-    the node's own planning_time <= 1.1 * time_limit + 0.02 s
+  * a request that cannot finish (rrt_star, 10**6 iterations) is answered by its time_limit,
+    whatever the outcome: round trip <= 1.1 * time_limit + 0.3 s
 Requests are cheap on purpose (rrt_connect mostly, the seed planners with few iterations): this
 measures the node, not the planners.
 """
@@ -47,6 +47,8 @@ STRICT = load_problem("seed_strict")
 THREAD_SLACK = 2
 FD_SLACK = 2         # file descriptors (DDS may open a socket late)
 REQUEST_TIMEOUT = 60.0
+# s a time-limited request's answer may take beyond 1.1 x its limit: DDS, the response message.
+ROUND_TRIP_SLACK = 0.3
 
 
 def sample(pid: int) -> dict:
@@ -142,25 +144,25 @@ def run_concurrent(clients: int, per_client: int) -> dict:
 
 def check_time_limit(client: RcmPlannerClient, limit: float) -> dict:
     """A request that cannot finish before its time_limit (rrt_star optimises until then): the node
-    must stop it there, by its own planning_time. A NO_SOLUTION answer carries no metrics (a busy
-    machine may not find a path in time): then the next seed, up to three."""
-    allowed = 1.1 * limit + 0.02
-    for seed in (3, 4, 5):
-        request = PlanPath.Request(planner="rrt_star", start=STRICT.start.tolist(), goal=STRICT.goal.tolist(),
-                                   max_iterations=10 ** 6, time_limit=limit, seed=seed)
-        response = client.call(request, timeout=limit + REQUEST_TIMEOUT)
-        if response.error_code != PlanPath.Response.NO_SOLUTION:
-            break
+    must answer by then, whatever the outcome (a path, or NO_SOLUTION on a busy machine). Judged by
+    the round trip a client sees, and by the node's own planning_time."""
+    allowed = 1.1 * limit + ROUND_TRIP_SLACK
+    request = PlanPath.Request(planner="rrt_star", start=STRICT.start.tolist(), goal=STRICT.goal.tolist(),
+                               max_iterations=10 ** 6, time_limit=limit, seed=3)
+    sent = time.monotonic()
+    response = client.call(request, timeout=limit + REQUEST_TIMEOUT)
+    round_trip = time.monotonic() - sent
     planning_time = response.metrics.planning_time
     failures = []
-    if response.error_code != PlanPath.Response.SUCCESS:
+    if response.error_code not in (PlanPath.Response.SUCCESS, PlanPath.Response.NO_SOLUTION):
         failures.append(f"time_limit request: code {response.error_code}: {response.message}")
-    elif planning_time > allowed:
-        failures.append(f"time_limit {limit} s: planning_time {planning_time:.3f} s > {allowed:.3f} s")
-    elif planning_time <= 0.0:
-        failures.append(f"time_limit request reported no planning_time: {response.message}")
+    if round_trip > allowed:
+        failures.append(f"time_limit {limit} s: answered after {round_trip:.3f} s > {allowed:.3f} s")
+    if not 0.0 < planning_time <= round_trip:
+        failures.append(f"time_limit request: planning_time {planning_time:.3f} s is not within the round "
+                        f"trip ({round_trip:.3f} s): {response.message}")
     return {"failures": failures, "time_limit": limit, "planning_time": planning_time, "allowed": allowed,
-            "code": response.error_code, "message": response.message}
+            "round_trip": round_trip, "code": response.error_code, "message": response.message}
 
 
 def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4, per_client: int = 5,
@@ -229,8 +231,8 @@ def summary(report: dict) -> str:
         f"fds           {before['fds']} -> {after.get('fds')}",
         f"concurrent    {report['concurrent']['answered']} answered "
         f"({report['concurrent'].get('elapsed', float('nan')):.1f} s)",
-        f"time_limit    {report['time_limit']['time_limit']:g} s -> planning_time "
-        f"{report['time_limit']['planning_time']:.3f} s (allowed {report['time_limit']['allowed']:.3f} s)",
+        f"time_limit    {report['time_limit']['time_limit']:g} s -> answered in "
+        f"{report['time_limit']['round_trip']:.3f} s (allowed {report['time_limit']['allowed']:.3f} s)",
     ]
     lines += [f"FAILED        {f}" for f in report["failures"][:20]]
     lines.append("PASS" if not report["failures"] else f"FAIL ({len(report['failures'])} failures)")

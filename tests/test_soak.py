@@ -31,8 +31,8 @@ def test_short_soak_concurrency_and_time_limit(planner, processes):
     print(soak.summary(report))
     assert not report["failures"], soak.summary(report) + "\n" + processes.log(process)[-3000:]
     assert report["answered"] == 60 and report["concurrent"]["answered"] == 16
-    # time_limit: the node's own planning_time, not the round trip
-    assert report["time_limit"]["planning_time"] <= 1.1 * 0.5 + 0.02
+    # time_limit: the round trip a client sees, whatever the outcome
+    assert report["time_limit"]["round_trip"] <= report["time_limit"]["allowed"]
     assert report["after"]["threads"] <= report["before"]["threads"] + soak.THREAD_SLACK
     assert report["after"]["fds"] <= report["before"]["fds"] + soak.FD_SLACK
     assert report["rss_growth_mb"] < 20

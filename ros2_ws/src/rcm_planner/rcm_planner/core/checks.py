@@ -16,7 +16,8 @@ import numpy as np
 import pinocchio as pin
 import coal
 
-from .constraint import ConstraintError, RcmConstraint, check_known_fields, tool_geometry
+from .check_rows import KINDS, PAIR_KINDS, ROW_KINDS, CheckRow, CollisionPair, ToolState
+from .constraint import ConstraintError, RcmConstraint, check_known_fields
 from .obstacles import Obstacle, patient_body, port_violation
 from .robot import RobotModel
 
@@ -71,14 +72,7 @@ class CheckValue:
 
     def __str__(self) -> str:
         unit = f" {self.unit}" if self.unit else ""
-        requirement = {"rcm": f"<= {self.limit:.6g}{unit}", "rcm_between": "in (0, 1) along base -> tip",
-                       "orientation": "< 0 (tool axis . outward normal)",
-                       "max_tilt": f"<= {self.limit:.6g}{unit}", "safety_tip": f"<= {self.limit:.6g}{unit}",
-                       "safety_base": f">= {self.limit:.6g}{unit}",
-                       "joint_limits": f"within +-{abs(self.limit):.6g}{unit}",
-                       "tip_in_body": "< 1 (the body's gauge at the tip: 1 = its surface)",
-                       "port_crossing": f"<= {self.limit:.6g}{unit} (where the needle enters the body, from the port)"}.get(self.name, f">= 0{unit}")
-        text = f"{self.name}: {self.value:.6g}{unit} (must be {requirement})"
+        text = f"{self.name}: {self.value:.6g}{unit} (must be {KINDS[self.name].requirement_text(self.limit)})"
         return f"{text} [{self.detail}]" if self.detail else text
 
 
@@ -134,44 +128,40 @@ class ValidityChecker:
 
     # -- set-up -------------------------------------------------------------------------------
     def _build_rows(self) -> None:
-        """Names, units and motion bounds of the scalar (non-collision) checks, in evaluation order."""
+        """The scalar rows this checker evaluates (ROW_KINDS order), each with its motion bound."""
         robot, c, s = self.robot, self.constraint, self.settings
         segment = robot.tool_motion_weights("segment")
         base = robot.tool_motion_weights("base")
         tip = robot.tool_motion_weights("tip")
         turn = robot.tool_rotation_weights()
         reach = robot.tool_length + c.tolerance
-        if s.needle != "through_port":
-            rows = []
-        else:
-            rows = [("rcm", "m", c.tolerance, segment),
-                    # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
-                    ("rcm_between", "", 1.0, base + reach * turn)]
+        rows = {}
+        if s.needle == "through_port":
+            rows["rcm"] = (c.tolerance, segment)
+            # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
+            rows["rcm_between"] = (1.0, base + reach * turn)
         if rows and s.orientation and c.has_orientation:
-            rows.append(("orientation", "", 0.0, turn))
+            rows["orientation"] = (0.0, turn)
             if c.max_tilt > 0.0:
-                rows.append(("max_tilt", "rad", c.max_tilt, turn))
+                rows["max_tilt"] = (c.max_tilt, turn)
         if rows and s.safety_radius and c.safety_radius > 0.0:
-            rows += [("safety_tip", "m", c.safety_radius, tip), ("safety_base", "m", c.safety_radius, base)]
+            rows["safety_tip"] = (c.safety_radius, tip)
+            rows["safety_base"] = (c.safety_radius, base)
         if rows and self.patient is not None:
             # The entry point slides along the surface by at most (1 + 1 / cos angle) times the motion
             # of the needle's points (a moving line cut by a plane); the angle to the surface normal is
             # at most max_tilt plus the normal's turn within the tolerance around the port.
             angle = min(c.max_tilt + c.tolerance * self.patient.max_curvature, MAX_ENTRY_ANGLE)
-            rows += [("tip_in_body", "", 1.0, tip * self.patient.depth_rate),
-                     ("port_crossing", "m", c.tolerance, segment * (1.0 + 1.0 / math.cos(angle)))]
-        self._row_names = tuple(r[0] for r in rows)
-        self._row_units = tuple(r[1] for r in rows)
-        self._row_limits = tuple(r[2] for r in rows)
-        self._row_weights = np.array([r[3] for r in rows]).reshape(len(rows), robot.nq)
+            rows["tip_in_body"] = (1.0, tip * self.patient.depth_rate)
+            rows["port_crossing"] = (c.tolerance, segment * (1.0 + 1.0 / math.cos(angle)))
+        self.rows = tuple(CheckRow(kind, *rows[kind.name]) for kind in ROW_KINDS if kind.name in rows)
+        self._row_weights = np.array([row.weights for row in self.rows]).reshape(len(self.rows), robot.nq)
 
-    def _build_collision_model(self) -> None:
+    def _collision_pairs(self) -> tuple[CollisionPair, ...]:
+        """Self-collision pairs (capsule, capsule) and obstacle pairs (capsule, obstacle) to check."""
         robot, s = self.robot, self.settings
-        geom = pin.GeometryModel()
         capsules = robot.capsules
-        indices = [geom.addGeometryObject(pin.GeometryObject(
-            c.name, c.joint, c.placement, coal.Capsule(c.radius, 2 * c.half_length))) for c in capsules]
-        pairs, weights, kinds = [], [], []
+        pairs = []
         if s.self_collision:
             for i, first in enumerate(capsules):
                 for j in range(i + 1, len(capsules)):
@@ -180,26 +170,31 @@ class ValidityChecker:
                         continue
                     # Only the joints between the two bodies move one relative to the other.
                     near, far = sorted((first, second), key=lambda c: c.joint)
-                    pairs.append((indices[i], indices[j]))
-                    weights.append(robot.motion_weights(far.joint, far.ends, from_joint=near.joint))
-                    kinds.append("self_collision")
+                    pairs.append(CollisionPair("self_collision", i, j, f"{first.name} / {second.name}",
+                                               robot.motion_weights(far.joint, far.ends, from_joint=near.joint)))
         if s.obstacles:
-            for obstacle in self.obstacles:
-                shape, pose = obstacle.geometry()
-                index = geom.addGeometryObject(pin.GeometryObject(obstacle.name, 0, pose, shape))
-                for capsule, capsule_index in zip(capsules, indices):
+            for k, obstacle in enumerate(self.obstacles):
+                for i, capsule in enumerate(capsules):
                     if obstacle.is_patient and capsule.name == robot.shaft.name and s.needle != "outside":
                         continue   # the needle's relation to the body: port rows or the insertion axis
-                    pairs.append((index, capsule_index))
-                    weights.append(robot.motion_weights(capsule.joint, capsule.ends))
-                    kinds.append("obstacles")
-        for a, b in pairs:
-            geom.addCollisionPair(pin.CollisionPair(a, b))
+                    pairs.append(CollisionPair("obstacles", i, k, f"{obstacle.name} / {capsule.name}",
+                                               robot.motion_weights(capsule.joint, capsule.ends)))
+        return tuple(pairs)
+
+    def _build_collision_model(self) -> None:
+        """The pairs as a Pinocchio geometry model with coal shapes (the reference distances)."""
+        robot = self.robot
+        self.pairs = self._collision_pairs()
+        geom = pin.GeometryModel()
+        capsules = [geom.addGeometryObject(pin.GeometryObject(
+            c.name, c.joint, c.placement, coal.Capsule(c.radius, 2 * c.half_length))) for c in robot.capsules]
+        shapes = [geom.addGeometryObject(pin.GeometryObject(o.name, 0, o.geometry()[1], o.geometry()[0]))
+                  for o in self.obstacles]
+        for pair in self.pairs:
+            second = capsules[pair.second] if pair.kind == "self_collision" else shapes[pair.second]
+            geom.addCollisionPair(pin.CollisionPair(capsules[pair.first], second))
         self._geom = geom
-        self._pair_names = tuple(f"{geom.geometryObjects[a].name} / {geom.geometryObjects[b].name}"
-                                 for a, b in pairs)
-        self._pair_kinds = tuple(kinds)
-        self._pair_weights = np.array(weights).reshape(len(pairs), robot.nq)
+        self._pair_weights = np.array([p.weights for p in self.pairs]).reshape(len(self.pairs), robot.nq)
         self._all_weights = np.vstack([self._row_weights, self._pair_weights])
 
     def _always_excluded(self, first, second) -> bool:
@@ -237,35 +232,19 @@ class ValidityChecker:
         return cached
 
     def _evaluate(self, q: np.ndarray, local) -> tuple[np.ndarray, np.ndarray]:
-        robot, c = self.robot, self.constraint
+        robot = self.robot
         data = local.data
         pin.forwardKinematics(robot.model, data, q)
-        names = self._row_names
         values, margins = [], []
-        if names:
+        if self.rows:
             base = pin.updateFramePlacement(robot.model, data, robot.flange_frame).translation
             tip = pin.updateFramePlacement(robot.model, data, robot.tip_frame).translation
-            g = tool_geometry(base, tip, c.point)
-            values += [g.rcm_distance, g.foot]
-            margins += [c.tolerance - g.rcm_distance, robot.tool_length * min(g.foot, 1.0 - g.foot)]
-        if "orientation" in names:
-            cos_inward = -float(g.axis @ c.outward_normal)
-            values.append(-cos_inward)
-            margins.append(math.asin(max(-1.0, min(1.0, cos_inward))))
-            if "max_tilt" in names:
-                tilt = math.acos(max(-1.0, min(1.0, cos_inward)))
-                values.append(tilt)
-                margins.append(c.max_tilt - tilt)
-        if "safety_tip" in names:
-            values += [g.tip_distance, g.base_distance]
-            margins += [c.safety_radius - g.tip_distance, g.base_distance - c.safety_radius]
-        if "tip_in_body" in names:
-            gauge = self.patient.depth_value(tip)
-            entry = self.patient.entry(base, tip)
-            crossing = math.inf if entry is None else float(np.linalg.norm(entry - c.point))
-            values += [gauge, crossing]
-            margins += [1.0 - gauge, c.tolerance - crossing if entry is not None else -c.tolerance]
-        if self._pair_names:
+            state = ToolState(base, tip, self.constraint, self.patient, robot.tool_length)
+            for row in self.rows:
+                value, margin = row.kind.evaluate(state)
+                values.append(value)
+                margins.append(margin)
+        if self.pairs:
             pin.updateGeometryPlacements(robot.model, data, self._geom, local.geom_data)
             pin.computeDistances(self._geom, local.geom_data)
             distances = [r.min_distance for r in local.distance_results]
@@ -294,23 +273,21 @@ class ValidityChecker:
         """Every check at q, by name with value, limit and margin."""
         q = self._validate_shape(q)
         values, margins = self._measure(q)
-        n_rows = len(self._row_names)
-        report = [CheckValue(name, float(values[i]), float(limit), float(margins[i]), unit)
-                  for i, (name, unit, limit) in enumerate(zip(self._row_names, self._row_units,
-                                                              self._row_limits))]
+        report = [CheckValue(row.name, float(values[i]), float(row.limit), float(margins[i]), row.kind.unit)
+                  for i, row in enumerate(self.rows)]
         if self.settings.joint_limits:
             limit_margins = self._limits_margin(q)
             worst = int(np.argmin(limit_margins))
             report.append(CheckValue("joint_limits", float(q[worst]), float(
                 self.robot.upper[worst] if q[worst] > 0 else self.robot.lower[worst]),
                 float(limit_margins[worst]), "rad", self.robot.joint_names[worst]))
-        pair_values = values[n_rows:]
-        for kind in ("self_collision", "obstacles"):
-            indices = [k for k, pair_kind in enumerate(self._pair_kinds) if pair_kind == kind]
+        pair_values = values[len(self.rows):]
+        for kind in PAIR_KINDS:
+            indices = [k for k, pair in enumerate(self.pairs) if pair.kind == kind]
             if indices:
                 k = min(indices, key=lambda k: pair_values[k])
                 report.append(CheckValue(kind, float(pair_values[k]), 0.0, float(pair_values[k]), "m",
-                                         self._pair_names[k]))
+                                         self.pairs[k].name))
         return CheckReport(tuple(report))
 
     def check_edge(self, q0, q1) -> EdgeReport:

@@ -140,7 +140,8 @@ class InsertionPlanner:
         try:
             return self._plan(request, started)
         except PlanError as error:
-            return InsertionResult(False, error.code, str(error))
+            return InsertionResult(False, error.code, str(error),
+                                   metrics=PlanMetrics.of_failure(time.perf_counter() - started))
 
     # -- request -------------------------------------------------------------------------------
     def _plan(self, request: InsertionRequest, started: float) -> InsertionResult:

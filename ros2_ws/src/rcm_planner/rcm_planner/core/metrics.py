@@ -30,6 +30,11 @@ class PlanMetrics:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def of_failure(cls, planning_time: float) -> "PlanMetrics":
+        """A request that produced no path: how long it took, nothing else."""
+        return cls(planning_time, 0, 0, math.nan, math.nan, math.nan, 0)
+
 
 def path_length(path: np.ndarray) -> float:
     path = np.asarray(path, dtype=float)

@@ -233,7 +233,8 @@ class RcmPlanner:
         try:
             return self._plan(request, started)
         except PlanError as error:
-            return PlanResult(False, error.code, str(error), planner=request.planner)
+            return PlanResult(False, error.code, str(error), metrics=PlanMetrics.of_failure(
+                time.perf_counter() - started), planner=request.planner)
 
     def _plan(self, request: PlanRequest, started: float) -> PlanResult:
         robot = self.robot
