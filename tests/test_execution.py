@@ -10,7 +10,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from iiwa_sim import mjcf
+from iiwa_needle_description import mjcf
 from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient

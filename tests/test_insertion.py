@@ -11,7 +11,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from rcm_msgs.srv import PlanInsertion
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
-from rcm_planner.core import ErrorCode, PlanRequest, RcmConstraint, RcmPlanner, config_dir, tool_geometry
+from rcm_planner.core import ErrorCode, PlanRequest, RcmConstraint, RcmPlanner, tool_geometry
 from rcm_planner.core.insertion import InsertionPlanner, InsertionRequest, body_entry_violation
 from rcm_planner.core.ik import solve_tip_ik
 
@@ -157,7 +157,7 @@ def test_insertion_tilts_the_axis_when_the_normal_is_not_reachable():
 
 def _surface_point(direction):
     direction = np.asarray(direction, dtype=float)
-    return BODY.center + direction / BODY.depth_value(BODY.center + direction)
+    return BODY.shape.center + direction / BODY.depth_value(BODY.shape.center + direction)
 
 
 BAD = {
@@ -206,9 +206,8 @@ def spin_for(executor, seconds):
 
 def test_executed_insertion_and_retraction_enter_the_body_only_through_the_port(processes, ros_node):
     home = ",".join(str(v) for v in PROBLEM.home)
-    scene = config_dir() / f"{PLANNER.settings.problem}.yaml"
     sim = processes.start("sim", [str(executable("iiwa_sim", "sim_node")), "--ros-args",
-                                  "-p", f"initial_positions:=[{home}]", "-p", f"scene_file:={scene}"])
+                                  "-p", f"initial_positions:=[{home}]", "-p", f"problem:={PLANNER.settings.problem}"])
     planner = processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
     client = RcmPlannerClient(node=ros_node)
     processes.wait_for_plan_service(client, timeout=60)
@@ -259,8 +258,8 @@ def test_executed_insertion_and_retraction_enter_the_body_only_through_the_port(
     scene = {m.text: m for m in markers[-1].markers if m.ns == "rcm_planner_scene"}
     assert set(scene) == {"table", "torso"}
     torso = scene["torso"]
-    assert torso.type == Marker.SPHERE and torso.scale.z == pytest.approx(2 * BODY.radii[2])
-    assert [torso.pose.position.x, torso.pose.position.y, torso.pose.position.z] == pytest.approx(BODY.center.tolist())
+    assert torso.type == Marker.SPHERE and torso.scale.z == pytest.approx(2 * BODY.shape.radii[2])
+    assert [torso.pose.position.x, torso.pose.position.y, torso.pose.position.z] == pytest.approx(BODY.shape.center.tolist())
     assert "scene: table, torso" in processes.log(sim)
     for process in (sim, planner):
         assert process.poll() is None, processes.log(process)
@@ -304,7 +303,7 @@ def test_patient_body_gauge_and_line_entry_match_sampling(entry):
     body, = parse_obstacles([{**entry, "role": "patient"}])
     rng = np.random.default_rng(2)
     for _ in range(60):
-        base, tip = body.center + rng.uniform(-0.6, 0.6, 3), body.center + rng.uniform(-0.3, 0.3, 3)
+        base, tip = body.shape.center + rng.uniform(-0.6, 0.6, 3), body.shape.center + rng.uniform(-0.3, 0.3, 3)
         along = np.linspace(0.0, 1.0, 2001)
         inside = [body.depth_value(base + s * (tip - base)) < 1.0 for s in along]
         found = body.entry(base, tip)

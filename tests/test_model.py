@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from iiwa_sim import mjcf
+from iiwa_needle_description import mjcf
 from rcm_planner.core import JOINT_NAMES, RobotModel
 
 # LBR iiwa 7 R800, standard DH (a = 0), from KUKA's data as used by the seed code: the independent oracle.

@@ -10,22 +10,20 @@ import mujoco
 import numpy as np
 import pytest
 import rclpy
-import yaml
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from iiwa_sim import mjcf
-from iiwa_sim.description import JOINT_NAMES, urdf_path
+from iiwa_needle_description import JOINT_NAMES, START_POSE, named_pose, urdf_path
+from iiwa_needle_description import mjcf
 from iiwa_sim.sim_node import PARAMETERS
 from iiwa_sim.trajectory import GoalError, Reference, check_positions, check_trajectory, joint_order
 from rcm_planner.core import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_NODE = ROOT / "ros2_ws/install/iiwa_sim/lib/iiwa_sim/sim_node"
-CONFIG = ROOT / "ros2_ws/install/iiwa_sim/share/iiwa_sim/config/sim_node.yaml"
 LIMIT = np.radians([170, 120, 170, 120, 170, 120, 175])
 Q_SEED = np.array([0.455635372213, 0.477677823071, 0.385052713752, -0.898410313466, -0.399524854051,
                    1.087419150574, -0.715610459984])
@@ -107,10 +105,9 @@ def test_reference_enters_a_late_first_point_from_the_start_and_holds_the_last()
     np.testing.assert_array_equal(Reference.hold(Q_SEED).sample(0.0)[0], Q_SEED)
 
 
-def test_defaults_are_the_config_file_and_seed_strict_start():
-    config = yaml.safe_load(CONFIG.read_text())["sim_node"]["ros__parameters"]
-    assert config == {name: default for name, (default, _) in PARAMETERS.items()}
-    np.testing.assert_array_equal(config["initial_positions"], load_problem("seed_strict").start)
+def test_the_robot_starts_at_the_seeds_start_from_the_description():
+    assert PARAMETERS["initial_pose"][0] == START_POSE
+    np.testing.assert_array_equal(named_pose(START_POSE), load_problem("seed_strict").start)
 
 
 def test_servos_are_at_least_critically_damped_in_every_posture():
@@ -202,7 +199,7 @@ def stamp(msg):
 
 
 def test_joint_states_rate_names_initial_position_and_robot_description(processes, ros_node):
-    sim = Sim(processes, ros_node, "--params-file", str(CONFIG))   # the defaults: real time
+    sim = Sim(processes, ros_node)   # the defaults: real time
     window_start = time.monotonic()
     first = len(sim.states)
     sim.wait_for(lambda: time.monotonic() - window_start > 2.0, 5.0, "2 s of joint states")

@@ -1,5 +1,5 @@
 """The scene (table, patient, obstacles) in the simulator and the pictures: geoms in the MuJoCo model,
-sim_node's scene_file parameter (and its errors), and the bring-up passing the planner's problem."""
+sim_node's problem parameter (and its errors), and the bring-up passing the planner's problem."""
 import math
 import os
 import subprocess
@@ -11,19 +11,20 @@ import mujoco
 import numpy as np
 import pytest
 
-from iiwa_sim import mjcf, scene
-from iiwa_sim.render import scene_model
+from iiwa_needle_description import load_scene, parse_shapes, problem_path
+from iiwa_needle_description import mjcf
+from iiwa_needle_description.render import scene_model
 from rcm_planner.bringup import problem_file, standard_nodes
 from rcm_planner.core import PlannerSettings
 from test_sim_node import NAMES, Q_SEED, SIM_NODE, Sim
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED_PATIENT = ROOT / "ros2_ws/src/rcm_planner/config/seed_patient.yaml"
+SEED_PATIENT = problem_path("seed_patient")
 
 
 def compiled(shapes):
     spec = mjcf.build_spec()
-    scene.add_to_spec(spec, shapes)
+    mjcf.add_shapes(spec, shapes)
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
@@ -33,7 +34,7 @@ def compiled(shapes):
 # --- the model ---------------------------------------------------------------------------------------
 
 def test_seed_patient_table_and_torso_are_static_geoms_without_contacts():
-    model, data = compiled(scene.load_scene(SEED_PATIENT))
+    model, data = compiled(load_scene(SEED_PATIENT))
     table, torso = model.geom("scene_table"), model.geom("scene_torso")
     assert table.type[0] == mujoco.mjtGeom.mjGEOM_BOX and torso.type[0] == mujoco.mjtGeom.mjGEOM_ELLIPSOID
     np.testing.assert_allclose(data.geom("scene_table").xpos, [0.85, 0.75, 0.096459])
@@ -50,7 +51,7 @@ def test_seed_patient_table_and_torso_are_static_geoms_without_contacts():
 
 
 def test_rotated_shapes_have_the_pose_of_scene_shape():
-    shapes = scene.parse_shapes([
+    shapes = parse_shapes([
         {"name": "box", "type": "box", "center": [0.5, -0.2, 0.3], "size": [0.2, 0.1, 0.4],
          "rpy": [0.3, -0.2, 0.7]},
         {"name": "body", "type": "ellipsoid", "center": [0.6, 0.4, 0.2], "radii": [0.3, 0.2, 0.1],
@@ -75,7 +76,7 @@ def test_rotated_shapes_have_the_pose_of_scene_shape():
 
 
 def test_pictures_show_the_scene_only_when_given():
-    shapes = scene.load_scene(SEED_PATIENT)
+    shapes = load_scene(SEED_PATIENT)
     def names(model):
         return {model.geom(i).name for i in range(model.ngeom)}
     assert {"scene_table", "scene_torso"} <= names(scene_model(shapes))
@@ -84,8 +85,8 @@ def test_pictures_show_the_scene_only_when_given():
     # process has long done (without a display, the default backend cannot render).
     script = f"""
 import numpy as np
-from iiwa_sim.render import render_frames
-from iiwa_sim.scene import load_scene
+from iiwa_needle_description import load_scene
+from iiwa_needle_description.render import render_frames
 without, with_scene = (render_frames([{Q_SEED.tolist()}], size=(64, 64), shapes=s)[0]
                        for s in ((), load_scene({str(SEED_PATIENT)!r})))
 assert with_scene.shape == without.shape == (64, 64, 3)
@@ -100,23 +101,23 @@ print(np.any(with_scene != without, axis=2).mean())
 # --- sim_node ------------------------------------------------------------------------------------------
 
 def test_sim_node_draws_the_scene_and_runs_as_usual(processes, ros_node):
-    sim = Sim(processes, ros_node, "-p", f"scene_file:={SEED_PATIENT}", real_time_factor=0.0)
+    sim = Sim(processes, ros_node, "-p", "problem:=seed_patient", real_time_factor=0.0)
     sim.wait_for(lambda: len(sim.states) > 20, 10.0, "20 joint states")
     assert all(list(m.name) == NAMES for m in sim.states)
     np.testing.assert_allclose(sim.position(), Q_SEED, atol=1e-6)
-    assert f"scene: table, torso from {SEED_PATIENT}" in processes.log(sim.process)
+    assert "scene: table, torso from seed_patient" in processes.log(sim.process)
 
 
 @pytest.mark.parametrize("text, expected", [
-    (None, "No such file"),
+    (None, "not found"),
     ("obstacles:\n  - {name: ball, type: sphere, center: [0.5, 0.0, 0.3]}\n", "ball.radius"),
     ("obstacles: [\n  - {name: \n", "line 2"),   # the parser's message spans several lines
 ], ids=["missing", "no radius", "bad yaml"])
-def test_a_bad_scene_file_stops_the_node_with_a_one_line_error(processes, tmp_path, text, expected):
+def test_a_bad_problem_stops_the_node_with_a_one_line_error(processes, tmp_path, text, expected):
     path = tmp_path / "scene.yaml"
     if text is not None:
         path.write_text(text)
-    process = processes.start("sim_node", [str(SIM_NODE), "--ros-args", "-p", f"scene_file:={path}"])
+    process = processes.start("sim_node", [str(SIM_NODE), "--ros-args", "-p", f"problem:={path}"])
     try:
         code = process.wait(timeout=30.0)
     except subprocess.TimeoutExpired:
@@ -126,7 +127,7 @@ def test_a_bad_scene_file_stops_the_node_with_a_one_line_error(processes, tmp_pa
     assert "Traceback" not in log, log
     errors = [line for line in log.splitlines() if "cannot start" in line]
     assert len(errors) == 1, log
-    assert "scene_file" in errors[0] and str(path) in errors[0] and expected in errors[0], log
+    assert "problem" in errors[0] and str(path) in errors[0] and expected in errors[0], log
     assert "simulating" not in log
 
 
@@ -134,11 +135,11 @@ def test_a_bad_scene_file_stops_the_node_with_a_one_line_error(processes, tmp_pa
 
 def test_bringup_gives_the_sim_the_planners_problem_unless_told_otherwise():
     sim_command = standard_nodes(record=False)[0][1]
-    assert f"scene_file:={problem_file()}" in sim_command
+    assert f"problem:={problem_file()}" in sim_command
     assert problem_file().stem == PlannerSettings.load().problem
-    own = standard_nodes(record=False, sim_params={"scene_file": "/elsewhere/scene.yaml"})[0][1]
-    assert own.count("-p") == 2 and "scene_file:=/elsewhere/scene.yaml" in own
-    assert 'scene_file:=""' in standard_nodes(record=False, sim_params={"scene_file": ""})[0][1]
+    own = standard_nodes(record=False, sim_params={"problem": "/elsewhere/scene.yaml"})[0][1]
+    assert own.count("-p") == 2 and "problem:=/elsewhere/scene.yaml" in own
+    assert 'problem:=""' in standard_nodes(record=False, sim_params={"problem": ""})[0][1]
 
 
 def test_bringup_scene_argument_is_what_the_sim_reads(processes):

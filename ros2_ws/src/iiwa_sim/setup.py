@@ -1,17 +1,6 @@
-import os
-
 from setuptools import find_packages, setup
 
 package_name = 'iiwa_sim'
-
-
-def tree(src, dst):
-    """data_files entries for every file under src, keeping its sub-directories."""
-    return [
-        (os.path.normpath(os.path.join(dst, os.path.relpath(root, src))),
-         [os.path.join(root, f) for f in sorted(files)])
-        for root, _, files in sorted(os.walk(src)) if files
-    ]
 
 
 setup(
@@ -21,8 +10,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        *tree('models', 'share/' + package_name + '/models'),
-        *tree('config', 'share/' + package_name + '/config'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

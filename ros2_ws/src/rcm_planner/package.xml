@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcm_msgs</exec_depend>
+  <exec_depend>iiwa_needle_description</exec_depend>
   <exec_depend>iiwa_sim</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

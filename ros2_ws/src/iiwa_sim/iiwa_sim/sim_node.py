@@ -1,6 +1,6 @@
 """MuJoCo simulation of the KUKA LBR iiwa 7 R800 with the needle: a joint-position-controlled node.
 
-    ros2 run iiwa_sim sim_node [--ros-args --params-file <share>/iiwa_sim/config/sim_node.yaml]
+    ros2 run iiwa_sim sim_node [--ros-args -p problem:=seed_patient -p initial_pose:=home ...]
 
 A physics thread steps the model of iiwa_sim.mjcf (generated from the URDF) at physics_rate, paced to
 real_time_factor times wall-clock time; the executor runs the subscriptions in the main thread. Each
@@ -36,11 +36,14 @@ Subscribes
       held from now on (a step: large ones saturate the URDF torque limits). Replaces the current goal.
   Invalid goals of either kind are rejected with a warning and a "rejected" status.
 
-Parameters (read-only; defaults also in config/sim_node.yaml)
-  physics_rate [Hz], publish_rate [Hz] (rounded to whole physics steps), initial_positions [rad],
+Parameters (read-only; `ros2 param describe` shows each one's default and meaning)
+  physics_rate [Hz], publish_rate [Hz] (rounded to whole physics steps),
+  initial_pose: a named pose of iiwa_needle_description (config/poses.yaml), e.g. seed_start, home;
+  initial_positions [rad]: iiwa_joint_1..7 instead of initial_pose, when given;
   real_time_factor (sim time / wall-clock time; 0 = as fast as possible), publish_clock,
-  scene_file: a YAML file whose `obstacles` list (iiwa_sim.scene: table, patient, ...) is drawn in the
-      model as static shapes without contacts, e.g. the planner's problem file; "" = none.
+  problem: a problem (by name, iiwa_needle_description/problems, or a YAML path) whose `obstacles`
+      (table, patient, ...) are drawn in the model as static shapes without contacts, e.g. the
+      planner's problem; "" = none.
 """
 from __future__ import annotations
 
@@ -58,29 +61,30 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException
+from iiwa_needle_description import (JOINT_NAMES, START_POSE, DescriptionError, load_scene, named_pose,
+                                     urdf_path)
+from iiwa_needle_description import mjcf
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
-from . import mjcf, scene
-from .description import JOINT_NAMES, urdf_path
 from .trajectory import GoalError, Reference, Trajectory, check_positions, check_trajectory
 
-# seed_strict's start (rcm_planner config/seed_strict.yaml): where the planner's benchmark begins.
-INITIAL_POSITIONS = [0.455635372213, 0.477677823071, 0.385052713752, -0.898410313466,
-                     -0.399524854051, 1.087419150574, -0.715610459984]
-PARAMETERS = {  # name: (default, description)
+PARAMETERS = {  # name: (default, description); a type instead of a default: unset unless given
     "physics_rate": (1000.0, "physics steps per second of sim time [Hz]"),
     "publish_rate": (100.0, "joint states (and clock messages) per second of sim time [Hz]"),
-    "initial_positions": (INITIAL_POSITIONS, "joint positions at start-up, iiwa_joint_1..7 [rad]"),
+    "initial_pose": (START_POSE, "named pose at start-up (iiwa_needle_description config/poses.yaml)"),
+    "initial_positions": (Parameter.Type.DOUBLE_ARRAY,
+                          "joint positions at start-up, iiwa_joint_1..7 [rad] (instead of initial_pose)"),
     "real_time_factor": (1.0, "sim time per wall-clock time; 0 = as fast as possible"),
     "publish_clock": (False, "publish /clock and stamp joint states with sim time"),
-    "scene_file": ("", "YAML file whose obstacles list is drawn as static shapes; empty = none"),
+    "problem": ("", "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none"),
 }
 GOAL_TOLERANCE = 1e-4  # rad: every joint this close to the last point = succeeded
 MAX_LAG = 0.5          # s: the physics catches up after shorter stalls, skips longer ones (suspend)
@@ -109,7 +113,7 @@ class SimNode(Node):
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, read_only=True))
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
+        value = {name: self._value(name) for name in PARAMETERS}
         physics_rate, publish_rate = value["physics_rate"], value["publish_rate"]
         self._rtf, self._publish_clock = value["real_time_factor"], value["publish_clock"]
         if not (math.isfinite(physics_rate) and physics_rate > 0.0):
@@ -125,10 +129,10 @@ class SimNode(Node):
                 f"publish_rate {publish_rate} Hz is not physics_rate / an integer: publishing every "
                 f"{self._steps_per_publish} steps ({physics_rate / self._steps_per_publish:.6g} Hz)")
 
-        shapes = self._load_scene(value["scene_file"])
+        shapes = self._load_scene(value["problem"])
         urdf = urdf_path()
         spec = mjcf.build_spec(urdf, timestep=1.0 / physics_rate)
-        scene.add_to_spec(spec, shapes)   # world geoms only: joint, actuator and site ids are unchanged
+        mjcf.add_shapes(spec, shapes)   # world geoms only: joint, actuator and site ids are unchanged
         self._model = model = spec.compile()
         self._data = mujoco.MjData(model)
         joints = [model.joint(name).id for name in JOINT_NAMES]
@@ -139,7 +143,7 @@ class SimNode(Node):
         # kp (q_ref - q) + kv (v_ref - qdot): without it the servo would lag kv / kp * velocity.
         self._feed_forward = (-model.actuator_biasprm[self._actuators, 2]
                               / model.actuator_gainprm[self._actuators, 0])
-        q0 = check_positions(value["initial_positions"], self._lower, self._upper, "initial_positions")
+        q0 = self._initial_positions(value["initial_pose"], value["initial_positions"])
         self._data.qpos[self._qpos] = q0
         self._data.ctrl[self._actuators] = q0
         mujoco.mj_forward(model, self._data)
@@ -168,18 +172,32 @@ class SimNode(Node):
             f"simulating {urdf.name} at {physics_rate:g} Hz, real_time_factor {self._rtf:g}, joint "
             f"states every {self._steps_per_publish} steps, /clock {'on' if self._publish_clock else 'off'}")
 
-    def _load_scene(self, path: str) -> tuple[scene.Shape, ...]:
-        if not path:
+    def _value(self, name: str):
+        try:
+            return self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return None
+
+    def _initial_positions(self, pose: str, positions) -> np.ndarray:
+        if positions is None:
+            try:
+                positions = named_pose(pose)
+            except DescriptionError as error:
+                raise ValueError(f"initial_pose: {error}") from None
+        return check_positions(positions, self._lower, self._upper, "initial_positions")
+
+    def _load_scene(self, problem: str) -> tuple:
+        if not problem:
             return ()
         try:
-            shapes = scene.load_scene(path)
-        except scene.SceneError as error:
+            shapes = load_scene(problem)
+        except (DescriptionError, FileNotFoundError) as error:
             # One line (YAML parser messages span several), naming the parameter; main reports it.
-            raise ValueError(f"scene_file: {' '.join(str(error).split())}") from None
+            raise ValueError(f"problem: {' '.join(str(error).split())}") from None
         if shapes:
-            self.get_logger().info(f"scene: {', '.join(s.name for s in shapes)} from {path}")
+            self.get_logger().info(f"scene: {', '.join(s.name for s in shapes)} from {problem}")
         else:
-            self.get_logger().warning(f"scene: no obstacles in {path}")
+            self.get_logger().warning(f"scene: no obstacles in {problem}")
         return shapes
 
     def start(self) -> None:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .description import JOINT_NAMES
+from iiwa_needle_description import JOINT_NAMES
 
 
 class GoalError(ValueError):

@@ -169,10 +169,10 @@ def problem_file() -> Path:
 def standard_nodes(real_time_factor: float = 1.0, record: bool = True, bag_dir: str | None = None,
                    sim_params: dict | None = None) -> list[tuple[str, list[str]]]:
     """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args.
-    The simulator draws the planner's scene (its problem file) unless sim_params has a scene_file."""
+    The simulator draws the planner's scene (its problem file) unless sim_params has a problem."""
     params = {"real_time_factor": real_time_factor, **(sim_params or {})}
-    if "scene_file" not in params:
-        params["scene_file"] = str(problem_file())
+    if "problem" not in params:
+        params["problem"] = str(problem_file())
     sim_args = [arg for key, value in params.items() for arg in ("-p", f"{key}:={_param(value)}")]
     nodes = [("sim", [executable("iiwa_sim", "sim_node"), "--ros-args", *sim_args]),
              ("planner", [executable("rcm_planner", "planner_node")])]

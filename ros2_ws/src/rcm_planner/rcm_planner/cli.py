@@ -30,7 +30,7 @@ def _print_report(title: str, report) -> None:
 def self_test() -> int:
     """Load the robot and both seed problems, cross-check the kinematics, run every check."""
     import mujoco
-    from iiwa_sim import mjcf
+    from iiwa_needle_description import mjcf
     from .core import RobotModel, ValidityChecker, load_problem, project_to_rcm, tool_geometry
 
     robot = RobotModel()

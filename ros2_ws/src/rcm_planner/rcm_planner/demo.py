@@ -256,7 +256,7 @@ def main(args) -> int:
         finally:
             demo.close()
     log.close()
-    from iiwa_sim.render import render_strip
+    from iiwa_needle_description.render import render_strip
     spheres = [(constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
                (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12))]
     report = f"# rcm demo: {problem.name}\n"
@@ -269,7 +269,7 @@ def main(args) -> int:
         goal_tip = demo.data.tool(problem.goal)[1]
         for r in rows:
             render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png",
-                         [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))], shapes=problem.obstacles)
+                         [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))], shapes=[o.shape for o in problem.obstacles])
     if runs:
         table = hybrid_table(runs)
         print("\n" + table)
@@ -277,7 +277,7 @@ def main(args) -> int:
         _write_json(out / "insertion.json", runs)
         for r in runs:
             render_strip(np.array(r["_measured"]), out / f"{r['run']}.png", spheres, frames=6,
-                         shapes=problem.obstacles)
+                         shapes=[o.shape for o in problem.obstacles])
     (out / "results.md").write_text(report)
     print(f"\nwrote {out}/ in {time.monotonic() - started:.0f} s")
     over = [r["planner"] for r in rows if not r["max_executed_rcm_error"] <= constraint.tolerance]

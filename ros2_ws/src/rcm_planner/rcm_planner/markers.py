@@ -7,14 +7,14 @@ from geometry_msgs.msg import Point, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .core import Obstacle, RcmConstraint
+from iiwa_needle_description import Shape
+
+from .core import RcmConstraint
 
 FRAME = "world"
 NAMESPACE = "rcm_planner"
 SCENE_NAMESPACE = "rcm_planner_scene"
 SCENE_FIRST_ID = 100   # ids unique across both namespaces, for consumers that key markers by id
-PATIENT_COLOUR = (0.93, 0.72, 0.62, 0.5)   # translucent skin: the needle inside stays visible
-OBSTACLE_COLOUR = (0.55, 0.6, 0.65, 1.0)
 ARROW_LENGTH = 0.1  # m, drawn length of the port normal
 
 
@@ -38,24 +38,20 @@ def _sphere(marker_id, centre, diameter, colour, stamp) -> Marker:
     return marker
 
 
-def scene_marker(marker_id: int, obstacle: Obstacle, stamp) -> Marker:
-    """A table, patient body or obstacle (capsules drawn as cylinders of their full length)."""
-    colour = PATIENT_COLOUR if obstacle.is_patient else OBSTACLE_COLOUR
-    if obstacle.kind == "box":
-        kind, scale = Marker.CUBE, obstacle.size
-    elif obstacle.kind == "ellipsoid":
-        kind, scale = Marker.SPHERE, 2 * obstacle.radii
-    elif obstacle.kind == "sphere":
-        kind, scale = Marker.SPHERE, np.full(3, 2 * obstacle.radius)
+def scene_marker(marker_id: int, shape: Shape, stamp) -> Marker:
+    """A table, patient body or obstacle (capsules drawn as cylinders of their full length), in the
+    description's colour of its role."""
+    if shape.kind == "capsule":
+        length = float(np.linalg.norm(shape.b - shape.a)) + 2 * shape.radius
+        kind, scale = Marker.CYLINDER, np.array([2 * shape.radius, 2 * shape.radius, length])
     else:
-        length = float(np.linalg.norm(obstacle.b - obstacle.a)) + 2 * obstacle.radius
-        kind, scale = Marker.CYLINDER, np.array([2 * obstacle.radius, 2 * obstacle.radius, length])
-    marker = _marker(marker_id, kind, colour, stamp, scale=Vector3(x=float(scale[0]), y=float(scale[1]),
-                                                                  z=float(scale[2])))
+        kind, scale = (Marker.CUBE if shape.kind == "box" else Marker.SPHERE), 2 * shape.half_extents
+    marker = _marker(marker_id, kind, shape.rgba, stamp, scale=Vector3(x=float(scale[0]), y=float(scale[1]),
+                                                                      z=float(scale[2])))
     marker.ns = SCENE_NAMESPACE
-    marker.text = obstacle.name
-    marker.pose.position = _point(obstacle.position)
-    q = pin.Quaternion(obstacle.rotation)
+    marker.text = shape.name
+    marker.pose.position = _point(shape.position)
+    q = pin.Quaternion(shape.rotation)
     marker.pose.orientation = Quaternion(x=float(q.x), y=float(q.y), z=float(q.z), w=float(q.w))
     return marker
 
@@ -92,5 +88,5 @@ def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None
             gone.header.frame_id = FRAME
             gone.header.stamp = stamp
             markers.append(gone)
-    markers += [scene_marker(SCENE_FIRST_ID + i, obstacle, stamp) for i, obstacle in enumerate(scene)]
+    markers += [scene_marker(SCENE_FIRST_ID + i, obstacle.shape, stamp) for i, obstacle in enumerate(scene)]
     return MarkerArray(markers=markers)

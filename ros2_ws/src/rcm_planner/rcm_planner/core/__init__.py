@@ -7,7 +7,7 @@ from .obstacles import Obstacle, ObstacleError
 from .planners import PLANNERS
 from .planning import ErrorCode, PlannerSettings, PlanRequest, PlanResult, RcmPlanner
 from .postprocess import TimedTrajectory
-from .problem import Problem, ProblemError, available_problems, config_dir, load_problem
+from .problem import Problem, ProblemError, available_problems, load_problem, problem_path
 from .projection import ProjectionResult, project_to_rcm, rcm_residual, rcm_residual_jacobian
 from .robot import JOINT_NAMES, RobotData, RobotModel, default_urdf_path
 
@@ -16,7 +16,7 @@ __all__ = [
     "ConstraintError", "RcmConstraint", "ToolGeometry", "tool_geometry",
     "PlanMetrics", "path_metrics", "Obstacle", "ObstacleError", "PLANNERS",
     "ErrorCode", "PlannerSettings", "PlanRequest", "PlanResult", "RcmPlanner", "TimedTrajectory",
-    "Problem", "ProblemError", "available_problems", "config_dir", "load_problem",
+    "Problem", "ProblemError", "available_problems", "load_problem", "problem_path",
     "ProjectionResult", "project_to_rcm", "rcm_residual", "rcm_residual_jacobian",
     "JOINT_NAMES", "RobotData", "RobotModel", "default_urdf_path",
 ]

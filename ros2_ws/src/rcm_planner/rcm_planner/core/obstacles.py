@@ -1,56 +1,67 @@
 """Environment obstacles and the patient body, fixed in the robot base frame.
 
-The shapes and their file format belong to the scene (iiwa_sim.scene: the simulator draws the same
-file); this module adds what planning needs: coal collision geometry and, for the patient body, the
-closed-form quantities of the port checks (is a point inside, where does a line enter).
+The shapes and their file format belong to the description (iiwa_needle_description.scene: the
+simulator draws the same problem file); an Obstacle holds one and adds what planning needs: coal
+collision geometry and, for the patient body, the closed-form quantities of the port checks (is a
+point inside, where does a line enter).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import dataclass
 from functools import cached_property
 
 import coal
 import numpy as np
 import pinocchio as pin
-
-from iiwa_sim.scene import SceneError as ObstacleError, Shape, parse_shapes
+from iiwa_needle_description import SceneError as ObstacleError, Shape, parse_shapes
 
 __all__ = ["Obstacle", "ObstacleError", "parse_obstacles", "patient_body", "port_violation"]
 
 
-class Obstacle(Shape):
-    """A scene shape with its collision geometry (see iiwa_sim.scene.Shape for the fields)."""
+@dataclass(frozen=True)
+class Obstacle:
+    """A scene shape (iiwa_needle_description.Shape: its fields, frame and units) as planning sees it."""
+    shape: Shape
+
+    @classmethod
+    def from_dict(cls, values: dict, index: int = 0) -> "Obstacle":
+        """From one entry of a problem's `obstacles` list (raises ObstacleError)."""
+        return cls(Shape.from_dict(values, index))
+
+    @property
+    def name(self) -> str:
+        return self.shape.name
+
+    @property
+    def kind(self) -> str:
+        return self.shape.kind
 
     @property
     def is_patient(self) -> bool:
-        return self.role == "patient"
+        return self.shape.role == "patient"
 
     def geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
         """The coal shape and its pose in the base frame."""
-        pose = pin.SE3(self.rotation, self.position)
-        if self.kind == "sphere":
-            return coal.Sphere(self.radius), pose
-        if self.kind == "box":
-            return coal.Box(*self.size), pose
-        if self.kind == "ellipsoid":
-            return coal.Ellipsoid(*self.radii), pose
-        return coal.Capsule(self.radius, float(np.linalg.norm(self.b - self.a))), pose
+        shape = self.shape
+        pose = pin.SE3(shape.rotation, shape.position)
+        if shape.kind == "sphere":
+            return coal.Sphere(shape.radius), pose
+        if shape.kind == "box":
+            return coal.Box(*shape.size), pose
+        if shape.kind == "ellipsoid":
+            return coal.Ellipsoid(*shape.radii), pose
+        return coal.Capsule(shape.radius, float(np.linalg.norm(shape.b - shape.a))), pose
 
     # -- the patient body (convex: sphere, ellipsoid, box) ------------------------------------
-    def _half_extents(self) -> np.ndarray:
-        if self.kind == "sphere":
-            return np.full(3, self.radius)
-        return self.radii if self.kind == "ellipsoid" else self.size / 2
-
     @cached_property
     def _to_local(self) -> np.ndarray:
         # Runs in every port check: rotation and scaling folded into one matrix, once.
-        return self.rotation.T / self._half_extents()[:, None]
+        return self.shape.rotation.T / self.shape.half_extents[:, None]
 
     def _local(self, x: np.ndarray) -> np.ndarray:
         """x in the body's frame, scaled so that the surface is the unit sphere (or cube)."""
-        return self._to_local @ (x - self.center)
+        return self._to_local @ (x - self.shape.center)
 
     def depth_value(self, x) -> float:
         """The body's gauge at x: < 1 inside, 1 on the surface, > 1 outside. Changes by at most
@@ -60,26 +71,26 @@ class Obstacle(Shape):
 
     @property
     def depth_rate(self) -> float:
-        return 1.0 / float(np.min(self._half_extents()))
+        return 1.0 / float(np.min(self.shape.half_extents))
 
     @property
     def max_curvature(self) -> float:
         """Upper bound of the surface's curvature [1/m] (0 on a box's faces)."""
-        extents = self._half_extents()
+        extents = self.shape.half_extents
         return 0.0 if self.kind == "box" else float(np.max(extents) / np.min(extents) ** 2)
 
     def surface_normal(self, x) -> np.ndarray:
         """Unit outward normal of the gauge's level surface through x (for a box: of the face
         nearest in the gauge)."""
         local = self._local(x)
-        extents = self._half_extents()
+        extents = self.shape.half_extents
         if self.kind == "box":
             axis = int(np.argmax(np.abs(local)))
             gradient = np.zeros(3)
             gradient[axis] = math.copysign(1.0, local[axis]) / extents[axis]
         else:
             gradient = local / extents
-        normal = self.rotation @ gradient
+        normal = self.shape.rotation @ gradient
         return normal / np.linalg.norm(normal)
 
     def entry(self, base, tip) -> np.ndarray | None:
@@ -114,8 +125,7 @@ class Obstacle(Shape):
 
 def parse_obstacles(entries, where: str = "scene") -> tuple[Obstacle, ...]:
     """Obstacles from the `obstacles` list of a problem or scene file (raises ObstacleError)."""
-    names = [f.name for f in fields(Shape)]
-    return tuple(Obstacle(**{name: getattr(shape, name) for name in names}) for shape in parse_shapes(entries, where))
+    return tuple(Obstacle(shape) for shape in parse_shapes(entries, where))
 
 
 def patient_body(obstacles) -> Obstacle | None:
@@ -128,7 +138,7 @@ PORT_NORMAL_ANGLE = math.radians(5.0)  # max angle between the port's outward no
 
 def port_violation(body: Obstacle, constraint) -> str:
     """Why the RCM port does not sit on the patient body as the port checks need, or ""."""
-    extent = float(np.max(body._half_extents()))
+    extent = float(np.max(body.shape.half_extents))
     off = abs(body.depth_value(constraint.point) - 1.0) * extent
     where = f"rcm.point {np.round(constraint.point, 4).tolist()} m"
     if off > PORT_ON_SURFACE:

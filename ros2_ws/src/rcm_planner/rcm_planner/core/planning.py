@@ -20,8 +20,17 @@ from .metrics import PlanMetrics, path_metrics
 from .obstacles import Obstacle, patient_body, port_violation
 from .planners import PLANNERS, ConstrainedSpace, PlanningTask, SearchResult
 from .postprocess import TimeParameterizationError, TimedTrajectory, densify, shortcut, time_parameterize
-from .problem import Problem, config_dir, load_problem
+from .problem import Problem, load_problem
 from .robot import RobotModel
+
+
+def config_dir() -> Path:
+    """rcm_planner's installed share/config directory (planner_node.yaml), or the source tree's."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("rcm_planner")) / "config"
+    except (ImportError, LookupError, OSError):   # not installed: a source checkout
+        return Path(__file__).resolve().parents[2] / "config"
 
 
 class ErrorCode(IntEnum):

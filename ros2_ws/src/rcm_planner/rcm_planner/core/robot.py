@@ -13,7 +13,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from iiwa_sim.description import JOINT_NAMES, urdf_path as default_urdf_path
+from iiwa_needle_description import JOINT_NAMES, urdf_path as default_urdf_path
 
 FLANGE_FRAME = "iiwa_link_ee"  # the tool base
 TIP_FRAME = "needle_tip"

@@ -1,8 +1,8 @@
 """The world around the robot: fixed shapes (table, patient body, obstacles) in the robot base frame.
 
 One scene file feeds the planner's collision checks (rcm_planner.core.obstacles adds coal geometry to
-these shapes) and the simulator's picture of the world (`add_to_spec`), so both see the same scene.
-Format: a YAML file whose `obstacles` list holds entries like
+these shapes) and the simulator's picture of the world (mjcf.add_shapes), so both see the same scene.
+Format: a YAML file (a problem, problems/*.yaml) whose `obstacles` list holds entries like
 
   - {name: table, type: box, center: [x, y, z], size: [lx, ly, lz], rpy: [r, p, y]}
   - {name: torso, type: ellipsoid, center: [...], radii: [rx, ry, rz], role: patient}
@@ -14,13 +14,10 @@ in metres and radians. `role: patient` marks the body the needle may enter, thro
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 KINDS = ("sphere", "box", "capsule", "ellipsoid")
 ROLES = ("obstacle", "patient")
@@ -118,6 +115,17 @@ class Shape:
     def position(self) -> np.ndarray:
         return (self.a + self.b) / 2 if self.kind == "capsule" else self.center
 
+    @property
+    def half_extents(self) -> np.ndarray:
+        """Semi-axes along the shape's own axes (sphere, box, ellipsoid)."""
+        if self.kind == "sphere":
+            return np.full(3, self.radius)
+        return self.radii if self.kind == "ellipsoid" else self.size / 2
+
+    @property
+    def rgba(self) -> tuple[float, float, float, float]:
+        return ROLE_RGBA[self.role]
+
 
 def _z_onto(direction: np.ndarray) -> np.ndarray:
     """A rotation taking the z axis onto `direction` (identity for a zero vector)."""
@@ -129,21 +137,6 @@ def _z_onto(direction: np.ndarray) -> np.ndarray:
     x = np.cross(helper, z)
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
-
-
-def load_scene(path: str | os.PathLike) -> tuple[Shape, ...]:
-    """The `obstacles` list of a YAML file (a planning problem or a scene file)."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise SceneError(f"cannot read scene {path}: {error}") from error
-    if not isinstance(data, dict):
-        raise SceneError(f"{path}: expected a mapping with an 'obstacles' list")
-    entries = data.get("obstacles") or []
-    if not isinstance(entries, list):
-        raise SceneError(f"{path}: 'obstacles' must be a list")
-    return parse_shapes(entries, str(path))
 
 
 def parse_shapes(entries, where: str = "scene") -> tuple[Shape, ...]:
@@ -161,28 +154,6 @@ def parse_shapes(entries, where: str = "scene") -> tuple[Shape, ...]:
     return tuple(shapes)
 
 
-PATIENT_RGBA = (0.93, 0.72, 0.62, 0.55)   # skin, translucent so that the needle inside shows
-OBSTACLE_RGBA = (0.55, 0.6, 0.65, 1.0)
-
-
-def add_to_spec(spec, shapes) -> None:
-    """Draw the shapes in a MuJoCo model (mujoco.MjSpec) as static geoms without contacts: the
-    simulator only tracks planned motions, the planner keeps them collision-free."""
-    import mujoco
-    types = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
-             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID}
-    for shape in shapes:
-        if shape.kind == "sphere":
-            size = [shape.radius, 0.0, 0.0]
-        elif shape.kind == "box":
-            size = (shape.size / 2).tolist()
-        elif shape.kind == "ellipsoid":
-            size = shape.radii.tolist()
-        else:
-            size = [shape.radius, float(np.linalg.norm(shape.b - shape.a)) / 2, 0.0]
-        quaternion = np.zeros(4)
-        mujoco.mju_mat2Quat(quaternion, shape.rotation.flatten())
-        spec.worldbody.add_geom(name=f"scene_{shape.name}", type=types[shape.kind], size=size,
-                                pos=shape.position.tolist(), quat=quaternion.tolist(),
-                                rgba=list(PATIENT_RGBA if shape.role == "patient" else OBSTACLE_RGBA),
-                                contype=0, conaffinity=0)
+# The one colour of each role, for the simulator's pictures and the planner's markers alike.
+ROLE_RGBA = {"patient": (0.93, 0.72, 0.62, 0.55),    # skin, translucent so that the needle inside shows
+             "obstacle": (0.55, 0.6, 0.65, 1.0)}

@@ -1,6 +1,6 @@
 """Offscreen pictures of the iiwa with MuJoCo's renderer (headless: set MUJOCO_GL=egl).
 
-`shapes` (iiwa_sim.scene.load_scene: table, patient, ...) are drawn as in the simulator."""
+`shapes` (scene.Shape: table, patient, ...) are drawn as in the simulator."""
 from __future__ import annotations
 
 import os
@@ -12,7 +12,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
 
 from . import mjcf  # noqa: E402
-from .scene import add_to_spec  # noqa: E402
 
 
 LINK_RGBA = (0.85, 0.45, 0.1, 1.0)     # KUKA orange
@@ -27,7 +26,7 @@ def scene_model(shapes=()) -> mujoco.MjModel:
     spec = mjcf.build_spec()
     for geom in spec.geoms:
         geom.rgba = TOOL_RGBA if geom.name.startswith("needle") else LINK_RGBA
-    add_to_spec(spec, shapes)   # after the robot's colours: the shapes keep their own
+    mjcf.add_shapes(spec, shapes)   # after the robot's colours: the shapes keep their own
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2.0, 2.0, 0.01],
                             rgba=[0.35, 0.37, 0.4, 1.0], contype=0, conaffinity=0)
     spec.worldbody.add_light(pos=[0.5, -0.5, 3.0], dir=[0.0, 0.2, -1.0], diffuse=[0.8, 0.8, 0.8])

@@ -1,4 +1,4 @@
-"""The MuJoCo model of the iiwa + needle, generated from the one URDF (iiwa_sim/models).
+"""The MuJoCo model of the iiwa + needle, generated from the one URDF (urdf/iiwa7_needle.urdf).
 
 Kinematics, limits and inertias come from the URDF unchanged; this module adds only what MuJoCo
 needs on top: capsules for the URDF's capsule-cylinders, sites on the tool, gravity compensation,
@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from .description import JOINT_NAMES, urdf_path
+
 TOOL_BASE_SITE = "tool_base"
 TIP_SITE = "needle_tip"
 
@@ -73,3 +74,20 @@ def site_positions(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) ->
     data.qpos[joint_addresses(model)] = q
     mujoco.mj_kinematics(model, data)
     return data.site(TOOL_BASE_SITE).xpos.copy(), data.site(TIP_SITE).xpos.copy()
+
+
+def add_shapes(spec: mujoco.MjSpec, shapes) -> None:
+    """Draw scene shapes (scene.Shape) in a model as static geoms without contacts: the simulator
+    only tracks planned motions, the planner keeps them collision-free."""
+    types = {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID}
+    for shape in shapes:
+        if shape.kind == "capsule":
+            size = [shape.radius, float(np.linalg.norm(shape.b - shape.a)) / 2, 0.0]
+        else:
+            size = shape.half_extents.tolist()
+        quaternion = np.zeros(4)
+        mujoco.mju_mat2Quat(quaternion, shape.rotation.flatten())
+        spec.worldbody.add_geom(name=f"scene_{shape.name}", type=types[shape.kind], size=size,
+                                pos=shape.position.tolist(), quat=quaternion.tolist(), rgba=list(shape.rgba),
+                                contype=0, conaffinity=0)
