@@ -22,16 +22,16 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from conftest import Processes
+from rcm_msgs.msg import TrajectoryStatus
 from rcm_msgs.srv import PlanInsertion, PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, load_problem
-
-import json
+from test_sim_node import status_dict
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 R = PlanPath.Response
@@ -120,7 +120,7 @@ CASES = {
     # the robot's state
     "empty_start_no_joint_states": ({"start": []}, R.NO_JOINT_STATE, ["start is empty", "/joint_states"]),
     "execute_with_simulator_down": ({"execute": True}, R.EXECUTION_FAILED,
-                                    ["execution failed", "/iiwa/joint_trajectory", "simulator"]),
+                                    ["execution failed", "/iiwa/execute_trajectory", "simulator"]),
 }
 
 
@@ -258,8 +258,8 @@ def sim(tmp_path_factory):
         process = processes.start("sim_node", [str(executable("iiwa_sim", "sim_node"))],
                                   env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
         statuses, states = [], []
-        node.create_subscription(String, "/iiwa/trajectory_status", lambda m: statuses.append(json.loads(m.data)),
-                                 LATCHED)
+        node.create_subscription(TrajectoryStatus, "/iiwa/trajectory_status",
+                                 lambda m: statuses.append(status_dict(m)), LATCHED)
         node.create_subscription(JointState, "/joint_states", states.append, 10)
         publishers = {JointTrajectory: node.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10),
                       Float64MultiArray: node.create_publisher(Float64MultiArray, "/iiwa/joint_position_command", 10)}

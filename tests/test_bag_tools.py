@@ -273,6 +273,11 @@ def test_repair_refuses_what_it_cannot_repair(tmp_path, capsys):
     assert "no such bag directory" in errors and "no .mcap file" in errors and "not an MCAP file" in errors
 
 
+def stamp_of(nanoseconds: int):
+    from builtin_interfaces.msg import Time
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
 def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     from builtin_interfaces.msg import Duration
     from sensor_msgs.msg import JointState
@@ -282,19 +287,22 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     problem = load_problem("seed_strict")
     writer = BagWriter(tmp_path / "run")
     writer.add_topic(topic("/joint_states", "sensor_msgs/msg/JointState"))
-    writer.add_topic(topic("/iiwa/joint_trajectory", "trajectory_msgs/msg/JointTrajectory"))
+    writer.add_topic(topic("/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"))
     start, goal, offset = problem.start, problem.goal, np.array([0, 0, 0, 0.02, 0, 0, 0])
     reference = JointTrajectory(joint_names=JOINT_NAMES[::-1], points=[  # another joint order
         JointTrajectoryPoint(positions=list((start + s * (goal - start))[::-1]),
                              time_from_start=Duration(sec=int(2 * s), nanosec=round(2e9 * s) % 1_000_000_000))
         for s in np.linspace(0, 1, 5)])
-    writer.write("/iiwa/joint_trajectory", serialize_message(reference), T0 + 500_000_000)
+    reference.header.stamp = stamp_of(T0 + 500_000_000)   # when the simulator started it
+    writer.write("/iiwa/active_trajectory", serialize_message(reference), T0 + 520_000_000)
     executed = []
     for i in range(300):  # 100 Hz; moving from 0.5 s to 2.5 s, 0.02 rad off on joint 4 meanwhile
         since = 5_000_000 + 10_000_000 * i  # ns; never on a trajectory point
         moving = 500_000_000 <= since <= 2_500_000_000
         q = start + np.clip((since * 1e-9 - 0.5) / 2, 0, 1) * (goal - start) + (offset if moving else 0)
-        writer.write("/joint_states", serialize_message(JointState(name=JOINT_NAMES, position=list(q))), T0 + since)
+        state = JointState(name=JOINT_NAMES, position=list(q))
+        state.header.stamp = stamp_of(T0 + since)
+        writer.write("/joint_states", serialize_message(state), T0 + since + 3_000_000)   # received later
         if moving:
             executed.append(q)
     writer.close()

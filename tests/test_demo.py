@@ -33,5 +33,5 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     for name in ("insertion.png", "retraction.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     counts = BagReader(out / "bag").counts
-    assert counts["/joint_states"] > 500 and counts["/iiwa/joint_trajectory"] >= 6
+    assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1

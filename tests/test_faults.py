@@ -5,7 +5,6 @@ The recorder's SIGKILL in detail (a bag that `rcm bag repair` finishes, nothing 
 flush interval, <= ~1 s) is tests/test_recorder.py::test_killed_recorder_leaves_a_bag_that_repair_finishes;
 here the recorder is killed beside the planner and the simulator, and the bag it leaves is repaired.
 """
-import json
 import os
 import signal
 import subprocess
@@ -15,12 +14,13 @@ import time
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 
+from rcm_msgs.msg import TrajectoryStatus
 from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import load_problem
+from test_sim_node import status_dict
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STRICT = load_problem("seed_strict")
@@ -33,8 +33,8 @@ class System:
         self.executor = self.client._executor
         self.states, self.statuses = [], []
         ros_node.create_subscription(JointState, "/joint_states", lambda m: self.states.append(time.monotonic()), 10)
-        ros_node.create_subscription(String, "/iiwa/trajectory_status",
-                                     lambda m: self.statuses.append(json.loads(m.data)), LATCHED)
+        ros_node.create_subscription(TrajectoryStatus, "/iiwa/trajectory_status",
+                                     lambda m: self.statuses.append(status_dict(m)), LATCHED)
         self.watched: dict[str, subprocess.Popen] = {}
 
     def start(self, name: str, package: str, executable_name: str, *arguments: str) -> subprocess.Popen:

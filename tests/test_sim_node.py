@@ -1,6 +1,5 @@
 """iiwa_sim's simulator: goal validation and reference (no ROS), servo tuning, and sim_node as a real
 process over DDS (started as `ros2 run iiwa_sim sim_node` would)."""
-import json
 import math
 import signal
 import time
@@ -20,6 +19,7 @@ from iiwa_needle_description import JOINT_NAMES, START_POSE, named_pose, urdf_pa
 from iiwa_needle_description import mjcf
 from iiwa_sim.sim_node import PARAMETERS
 from iiwa_sim.trajectory import GoalError, Reference, check_positions, check_trajectory, joint_order
+from rcm_msgs.msg import TrajectoryStatus
 from rcm_planner.core import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,6 +137,15 @@ def ros_value(value):
     return repr(value)
 
 
+STATE_NAMES = {getattr(TrajectoryStatus, name): name.lower() for name in
+               ("IDLE", "EXECUTING", "SUCCEEDED", "PREEMPTED", "REJECTED", "CANCELED")}
+
+
+def status_dict(msg: TrajectoryStatus) -> dict:
+    return {"state": STATE_NAMES[msg.state], "reason": msg.reason, "id": msg.goal_id,
+            "stamp": msg.stamp.sec + 1e-9 * msg.stamp.nanosec}
+
+
 class Sim:
     """sim_node as a process, and this test's node talking to it."""
 
@@ -153,8 +162,8 @@ class Sim:
         self.states, self.statuses, self.clocks = [], [], []
         node.create_subscription(JointState, "/joint_states", self.states.append, 1000)
         node.create_subscription(Clock, "/clock", self.clocks.append, 1000)
-        node.create_subscription(String, "/iiwa/trajectory_status",
-                                 lambda msg: self.statuses.append(json.loads(msg.data)), self.latched)
+        node.create_subscription(TrajectoryStatus, "/iiwa/trajectory_status",
+                                 lambda msg: self.statuses.append(status_dict(msg)), self.latched)
         self.trajectory_pub = node.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
         self.command_pub = node.create_publisher(Float64MultiArray, "/iiwa/joint_position_command", 10)
         self.wait_for(lambda: self.states and self.trajectory_pub.get_subscription_count()

@@ -5,13 +5,17 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(trajectory_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RcmConstraint.msg"
   "msg/PlanningMetrics.msg"
   "srv/PlanPath.srv"
   "srv/PlanInsertion.srv"
-  DEPENDENCIES geometry_msgs trajectory_msgs
+  "msg/TrajectoryStatus.msg"
+  "action/ExecuteTrajectory.action"
+  DEPENDENCIES builtin_interfaces geometry_msgs trajectory_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

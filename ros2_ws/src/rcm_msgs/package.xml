@@ -12,6 +12,8 @@
 
   <depend>geometry_msgs</depend>
   <depend>trajectory_msgs</depend>
+  <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

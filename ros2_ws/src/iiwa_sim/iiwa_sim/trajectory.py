@@ -150,3 +150,33 @@ class Reference:
         a = (t - self.times[i]) / (self.times[i + 1] - self.times[i])
         q = self.positions[i] + a * (self.positions[i + 1] - self.positions[i])
         return q, self._v0[i] + a * (self._v1[i] - self._v0[i])
+
+
+class Stopping:
+    """A reference brought to rest along its own path (a canceled goal): from `at` s after the goal's
+    start, the path's time runs ever slower, tau = at + s - s^2 / (2 T) for s <= T, so the joint
+    velocities fall linearly to zero within T = max |v(at)| / deceleration; the arm stays on the
+    trajectory it was following (which the planner certified) and stops where tau ends, at + T / 2."""
+
+    def __init__(self, reference: Reference, at: float, deceleration: float):
+        self._reference, self.stopped_at = reference, min(at, reference.duration)
+        speed = float(np.abs(reference.sample(self.stopped_at)[1]).max())
+        self._braking = max(speed / deceleration, 1e-3)
+        self.planned_duration = reference.duration
+        self.halted_at = self._path_time(self._braking)   # s into the trajectory where the arm rests
+        self.final = reference.sample(self.halted_at)[0]
+
+    def _path_time(self, since: float) -> float:
+        since = min(since, self._braking)
+        return self.stopped_at + since - since * since / (2.0 * self._braking)
+
+    @property
+    def duration(self) -> float:
+        return self.stopped_at + self._braking
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if t < self.stopped_at:
+            return self._reference.sample(t)
+        since = t - self.stopped_at
+        q, v = self._reference.sample(self._path_time(since))
+        return q, v * max(0.0, 1.0 - since / self._braking)

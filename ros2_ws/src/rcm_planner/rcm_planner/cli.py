@@ -85,7 +85,7 @@ def check_configuration(args) -> int:
 
 def _print_plan(response) -> None:
     metrics = response.metrics
-    print(f"{'success' if response.success else 'FAILED'} (error_code {response.error_code}): {response.message}")
+    print(f"{'success' if response.success else 'FAILED'} ({response.error_code.name}): {response.message}")
     if response.success:
         print(f"  planning time   {metrics.planning_time * 1e3:10.1f} ms")
         print(f"  iterations      {metrics.iterations:10d}")

@@ -1,13 +1,19 @@
-"""RcmPlannerClient: a Python API over /rcm_planner/plan and /rcm_planner/plan_insertion (in the
-spirit of nav2_simple_commander).
+"""RcmPlannerClient: a Python API over /rcm_planner/plan, /rcm_planner/plan_insertion and the
+controller's /iiwa/execute_trajectory action (in the spirit of nav2_simple_commander; plan and
+execute are separate calls, as in moveit_py).
 
     import rclpy
     from rcm_planner.client import RcmPlannerClient
     rclpy.init()
     client = RcmPlannerClient()
     client.wait_for_server()
-    response = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0], planner="rrt_connect")
-    print(response.success, response.message, response.metrics.planning_time)
+    planned = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0], planner="rrt_connect")
+    print(planned.success, planned.error_code, planned.message, planned.metrics.planning_time)
+    outcome = client.execute(planned.trajectory)            # blocks until the arm is there
+    print(outcome.code, outcome.message)
+    client.execute(planned.trajectory, wait=False)          # or: start it, then
+    client.cancel()                                         # stop smoothly along the trajectory
+    print(client.execution_result().code)                   # ExecutionCode.CANCELED
     inserted = client.plan_insertion(goal_tip=[0.77, 0.52, 0.40], execute=True)   # from outside the body
     print(inserted.phase_names, inserted.phase_starts)
     client.plan_insertion(retract=True, execute=True)                              # and back out
@@ -24,7 +30,8 @@ from rclpy.node import Node
 from rcm_msgs.srv import PlanInsertion, PlanPath
 
 from .conversions import constraint_to_msg
-from .core import RcmConstraint
+from .core import ErrorCode, RcmConstraint
+from .execution import Execution, ExecutionOutcome, TrajectoryExecutor
 
 SERVICE = "/rcm_planner/plan"
 INSERTION_SERVICE = "/rcm_planner/plan_insertion"
@@ -41,6 +48,21 @@ def _with_targets(request, start, goal, goal_tip, constraint):
     return request
 
 
+class Response:
+    """A PlanPath or PlanInsertion response (every field of the message) with its error_code as an
+    ErrorCode."""
+
+    def __init__(self, msg):
+        self.msg = msg
+
+    @property
+    def error_code(self) -> ErrorCode:
+        return ErrorCode(self.msg.error_code)
+
+    def __getattr__(self, name: str):
+        return getattr(self.msg, name)
+
+
 class RcmPlannerClient:
     """Owns a small node; every call blocks until the planner answers or the timeout passes."""
 
@@ -52,6 +74,12 @@ class RcmPlannerClient:
         self._insertion_client = self.node.create_client(PlanInsertion, INSERTION_SERVICE)
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
+        self._trajectories = TrajectoryExecutor(self.node, self._spin_until)
+        self._execution: Execution | None = None
+
+    def _spin_until(self, future, timeout: float) -> bool:
+        self._executor.spin_until_future_complete(future, timeout_sec=timeout)
+        return future.done()
 
     def wait_for_server(self, timeout: float = 10.0) -> bool:
         """Both services (one node serves them)."""
@@ -62,8 +90,9 @@ class RcmPlannerClient:
              start: Sequence[float] | None = None, planner: str = "", constraint: RcmConstraint | None = None,
              max_iterations: int = 0, step_size: float = 0.0, goal_tolerance: float = 0.0,
              time_limit: float = 0.0, seed: int = 0, execute: bool = False,
-             timeout: float = 120.0) -> PlanPath.Response:
-        """Joint angles in rad, positions in m. Raises TimeoutError when no answer comes in time."""
+             timeout: float = 120.0) -> Response:
+        """Joint angles in rad, positions in m; execute=True: the planner also executes it and answers
+        after the motion. Raises TimeoutError when no answer comes in time."""
         request = PlanPath.Request(planner=planner, max_iterations=max_iterations, step_size=step_size,
                                    goal_tolerance=goal_tolerance, time_limit=time_limit, seed=seed,
                                    execute=execute)
@@ -73,7 +102,7 @@ class RcmPlannerClient:
                        approach_distance: float = 0.0, insertion_depth: float = 0.0,
                        goal: Sequence[float] | None = None, goal_tip: Sequence[float] | None = None,
                        planner: str = "", retract: bool = False, execute: bool = False, seed: int = 0,
-                       time_limit: float = 0.0, timeout: float = 300.0) -> PlanInsertion.Response:
+                       time_limit: float = 0.0, timeout: float = 300.0) -> Response:
         """Insertion through the port from outside the body (retract=True: back out). Joint angles in
         rad, distances in m; with execute=True the call returns after the motion (slow: the insertion
         runs at the node's insertion_speed)."""
@@ -82,7 +111,7 @@ class RcmPlannerClient:
                                         retract=retract, execute=execute, seed=seed, time_limit=float(time_limit))
         return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
-    def call(self, request, timeout: float = 120.0):
+    def call(self, request, timeout: float = 120.0) -> Response:
         """Send a ready-made PlanPath or PlanInsertion request."""
         client, name = ((self._insertion_client, INSERTION_SERVICE) if isinstance(request, PlanInsertion.Request)
                         else (self._client, SERVICE))
@@ -91,9 +120,43 @@ class RcmPlannerClient:
         if not future.done():
             client.remove_pending_request(future)
             raise TimeoutError(f"{name} did not answer within {timeout:g} s")
-        return future.result()
+        return Response(future.result())
+
+    # -- execution ----------------------------------------------------------------------------------
+    def execute(self, trajectory, *, rcm_point: Sequence[float] | None = None,
+                wait: bool = True) -> ExecutionOutcome | None:
+        """Execute a trajectory (e.g. plan(...).trajectory) through the controller's
+        /iiwa/execute_trajectory action; rcm_point [m] makes its feedback report the RCM error.
+        wait=False returns None as soon as the controller accepted it (or the refusal): then
+        execution_feedback(), cancel() and execution_result()."""
+        sent = self._trajectories.send(trajectory, rcm_point)
+        if isinstance(sent, ExecutionOutcome):
+            return sent
+        self._execution = sent
+        return self.execution_result() if wait else None
+
+    def execution_feedback(self):
+        """The latest feedback of the current execution (progress, positions, RCM error), or None."""
+        if self._execution is None:
+            return None
+        self._executor.spin_once(timeout_sec=0.0)
+        return self._execution.feedback
+
+    def cancel(self, timeout: float = 5.0) -> bool:
+        """Stop the current execution smoothly along its trajectory; True when the controller took
+        the request (execution_result() then says CANCELED and where the arm stopped)."""
+        return self._execution is not None and self._trajectories.cancel(self._execution, timeout)
+
+    def execution_result(self, timeout: float | None = None) -> ExecutionOutcome:
+        """Wait for the current execution's end (by default its duration plus a margin)."""
+        if self._execution is None:
+            raise RuntimeError("no execution started: call execute() first")
+        outcome = self._trajectories.result(self._execution, timeout)
+        self._execution = None
+        return outcome
 
     def destroy(self) -> None:
+        self._trajectories.destroy()
         self._executor.shutdown()
         self.node.destroy_client(self._client)
         self.node.destroy_client(self._insertion_client)

@@ -6,45 +6,45 @@ Service  /rcm_planner/plan           rcm_msgs/srv/PlanPath
 Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local: the last plan)
           /rcm_planner/markers       visualization_msgs/MarkerArray (frame world, transient local)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
-          /iiwa/joint_trajectory     trajectory_msgs/JointTrajectory, when a request has execute: true
 Subscribes /joint_states             sensor_msgs/JointState (start of requests with an empty start)
-           /iiwa/trajectory_status   std_msgs/String (JSON from iiwa_sim: waits for the execution result)
+Action client /iiwa/execute_trajectory rcm_msgs/action/ExecuteTrajectory, for requests with execute: true
+                                     (the response succeeds only once the controller finished the goal)
 
 Parameters mirror config/planner_node.yaml (problem, default_planner, checks.*, planners.<name>.*, ...).
-Requests are served concurrently (reentrant callback group, multi-threaded executor).
+Requests are served concurrently (reentrant callback group, multi-threaded executor). SIGINT and
+SIGTERM, however many, stop it cleanly.
 """
 from __future__ import annotations
 
-import json
+import signal
 import sys
 import threading
 import time
 
 import numpy as np
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rcm_msgs.srv import PlanInsertion, PlanPath
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .conversions import constraint_from_msg, metrics_to_msg, trajectory_to_msg
 from .core import ConstraintError, ErrorCode, PlannerSettings, PlanRequest, RcmPlanner, tool_geometry
 from .core.insertion import InsertionPlanner, InsertionRequest
+from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
 JOINT_STATE_WAIT = 5.0        # s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
-EXECUTION_MARGIN = 10.0       # s beyond the trajectory's duration to wait for the simulator's result
 SIMULATOR_SILENCE = 1.5       # s without /joint_states during an execution: the simulator stopped
-EXECUTION_POLL = 0.1          # s between checks for the simulator while waiting for its result
-SUBSCRIBER_WAIT = 3.0         # s for the simulator's /iiwa/joint_trajectory subscription to be discovered
-TERMINAL_STATES = {"succeeded", "rejected", "preempted"}
+SPIN_TIMEOUT = 0.1            # s: the longest an executor waits before it checks for a stop
 
 
 def _flatten(prefix: str, values: dict) -> dict:
@@ -70,7 +70,9 @@ def _nest(flat: dict) -> dict:
 
 
 class PlannerNode(Node):
-    def __init__(self):
+    def __init__(self, state_listener_args: list[str] | None = None):
+        """state_listener_args: the command line's ROS arguments for the companion node that takes the
+        joint states (without the node-name remap, which would give it this node's name)."""
         super().__init__("planner_node")
         defaults = PlannerSettings.load().__dict__
         for name, value in _flatten("", defaults).items():
@@ -84,22 +86,19 @@ class PlannerNode(Node):
 
         self._state_lock = threading.Condition()
         self._joint_state: tuple[float, np.ndarray] | None = None   # (receive time, positions)
-        self._status = threading.Condition()
-        self._statuses: list[tuple[int, dict]] = []   # (sequence number, status), the last few
-        self._status_count = 0
 
         requests = ReentrantCallbackGroup()
         self._trajectory_pub = self.create_publisher(JointTrajectory, "/rcm_planner/trajectory", LATCHED)
         self._markers_pub = self.create_publisher(MarkerArray, "/rcm_planner/markers", LATCHED)
-        self._command_pub = self.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
+        self._executor = TrajectoryExecutor(self, poll_future)
         # The 100 Hz joint states live on a companion node spun by a single-threaded executor: rclpy's
         # multi-threaded executor costs about a whole core at that message rate (measured), the
         # single-threaded one a few percent. Requests stay concurrent on the multi-threaded one.
-        self.state_listener = rclpy.create_node("planner_node_state_listener", context=self.context)
+        self.state_listener = Node(f"{self.get_name()}_joint_states", namespace=self.get_namespace(),
+                                   context=self.context, cli_args=state_listener_args,
+                                   use_global_arguments=False)
         self._rcm_error_pub = self.state_listener.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
         self.state_listener.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
-        self.create_subscription(String, "/iiwa/trajectory_status", self._on_status, LATCHED,
-                                 callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
         self.create_service(PlanInsertion, "/rcm_planner/plan_insertion", self._on_plan_insertion,
                             callback_group=requests)
@@ -123,17 +122,6 @@ class PlannerNode(Node):
             self._state_lock.notify_all()
         base, tip = self._robot_data.tool(q)
         self._rcm_error_pub.publish(Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance))
-
-    def _on_status(self, msg: String) -> None:
-        try:
-            status = json.loads(msg.data)
-        except json.JSONDecodeError:
-            self.get_logger().warning(f"ignoring malformed /iiwa/trajectory_status: {msg.data!r}")
-            return
-        with self._status:
-            self._status_count += 1
-            self._statuses = self._statuses[-19:] + [(self._status_count, status)]
-            self._status.notify_all()
 
     def _current_start(self) -> tuple[np.ndarray | None, str]:
         with self._state_lock:
@@ -226,11 +214,12 @@ class PlannerNode(Node):
         trajectory.header.stamp = self.get_clock().now().to_msg()
         response.trajectory = trajectory
         response.success, response.error_code, response.message = True, int(ErrorCode.SUCCESS), result.message
-        self._publish_plan(result.trajectory, trajectory, self.planner.request_constraint(constraint))
+        constraint = self.planner.request_constraint(constraint)
+        self._publish_plan(result.trajectory, trajectory, constraint)
         if request.execute:
-            executed, message = self._execute(trajectory, result.trajectory.duration)
-            response.message += f"; {message}"
-            if not executed:
+            outcome = self._executor.execute(trajectory, constraint.point, self._simulator_silence())
+            response.message += f"; {outcome.describe()}"
+            if not outcome.succeeded:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
 
     def _publish_plan(self, timed, trajectory: JointTrajectory, constraint) -> None:
@@ -243,93 +232,83 @@ class PlannerNode(Node):
                                                goal_tip=tips[-1], tip_path=tips,
                                                scene=self.planner.problem.obstacles))
 
-    def _execute(self, trajectory: JointTrajectory, duration: float) -> tuple[bool, str]:
-        """Send to the controller and, when it reports status, wait for the outcome."""
-        # Right after bring-up, discovery may not have matched the simulator's subscription yet.
-        waited_until = time.monotonic() + SUBSCRIBER_WAIT
-        while self._command_pub.get_subscription_count() == 0:
-            if time.monotonic() > waited_until:
-                return False, (f"execution failed: nothing subscribes to /iiwa/joint_trajectory within "
-                               f"{SUBSCRIBER_WAIT:g} s (is the simulator running?)")
-            time.sleep(EXECUTION_POLL)
-        command = JointTrajectory(joint_names=trajectory.joint_names, points=trajectory.points)
-        # header.stamp zero: start on receipt, as joint_trajectory_controller does.
-        with self._status:
-            sent_after = self._status_count
-        self._command_pub.publish(command)
-        if self.count_publishers("/iiwa/trajectory_status") == 0:
-            return True, "sent to /iiwa/joint_trajectory (no status topic to confirm execution)"
-        timeout = duration + EXECUTION_MARGIN
-        deadline = time.monotonic() + timeout
-        # A killed simulator sends no final status (and DDS may take many seconds to notice that its
-        # publisher is gone): when its /joint_states stop, fail now instead of at the deadline.
-        watch_states = self._joint_state_age() <= JOINT_STATE_MAX_AGE
-        with self._status:
-            while True:
-                outcome = self._execution_outcome(sent_after)
-                if outcome is not None:
-                    return outcome
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    return False, f"execution failed: no result from the simulator within {timeout:.0f} s"
-                if watch_states and (silence := self._joint_state_age()) > SIMULATOR_SILENCE:
-                    return False, (f"execution failed: simulator stopped during execution (no /joint_states "
-                                   f"for {silence:.1f} s)")
-                self._status.wait(min(remaining, EXECUTION_POLL))
+    def _simulator_silence(self):
+        """A watchdog for an execution: a killed simulator sends no result (and DDS may take many
+        seconds to notice that its server is gone): when its /joint_states stop, fail at once."""
+        watching = self._joint_state_age() <= JOINT_STATE_MAX_AGE
+
+        def silence() -> str:
+            age = self._joint_state_age()
+            if watching and age > SIMULATOR_SILENCE:
+                return f"simulator stopped during execution (no /joint_states for {age:.1f} s)"
+            return ""
+        return silence
 
     def _joint_state_age(self) -> float:
         with self._state_lock:
             state = self._joint_state
         return float("inf") if state is None else time.monotonic() - state[0]
 
-    def _execution_outcome(self, sent_after: int) -> tuple[bool, str] | None:
-        """From the statuses received since sending (iiwa_sim numbers goals): ours is the first goal
-        id that appears; it ends with its own final state, or when a later goal appears."""
-        ours = None
-        for number, status in self._statuses:
-            # "idle" (id 0) is a simulator starting up, never the outcome of our goal.
-            if number <= sent_after or "id" not in status or status.get("state") == "idle":
-                continue
-            if ours is None:
-                ours = status["id"]
-            if status["id"] != ours:
-                return False, "execution preempted by a newer trajectory"
-            if status.get("state") == "succeeded":
-                return True, "executed"
-            if status.get("state") in TERMINAL_STATES:
-                return False, f"execution {status['state']}: {status.get('reason', '')}".rstrip(": ")
-        return None
+
+def stop_on_signals() -> threading.Event:
+    """Set by SIGINT or SIGTERM, however many arrive: the node then stops between two callbacks."""
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    return stop
 
 
-def _spin(executor) -> None:
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+def spin_until(executor, stop: threading.Event) -> None:
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+
+
+def without_node_name(argv: list[str]) -> list[str]:
+    """The ROS arguments of a command line (`--ros-args ... [--]`) without a node-name remap
+    (`-r __node:=NAME`, as `ros2 launch` gives for name=): for a second node of the process, which
+    must keep a name of its own."""
+    kept, inside, i = [], False, 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside and arg in ("-r", "--remap") and argv[i + 1:i + 2] and argv[i + 1].startswith("__node:="):
+            i += 2
+            continue
+        elif inside:
+            kept.append(arg)
+        i += 1
+    return ["--ros-args", *kept] if kept else []
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
+    argv = sys.argv if args is None else args
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     try:
-        node = PlannerNode()
-        states = SingleThreadedExecutor()
-        states.add_node(node.state_listener)
-        threading.Thread(target=_spin, args=(states,), name="joint_states", daemon=True).start()
-        executor = MultiThreadedExecutor(num_threads=6)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        node = PlannerNode(without_node_name(argv))
     except ValueError as error:   # bad parameters or problem file: one clear line, no traceback
         rclpy.logging.get_logger("planner_node").fatal(f"cannot start: {error}")
+        rclpy.try_shutdown()
         return 1
+    states = SingleThreadedExecutor()
+    states.add_node(node.state_listener)
+    listener = threading.Thread(target=spin_until, args=(states, stop), name="joint_states", daemon=True)
+    listener.start()
+    executor = MultiThreadedExecutor(num_threads=6)
+    executor.add_node(node)
+    try:
+        spin_until(executor, stop)
     finally:
-        if node is not None:
-            node.state_listener.destroy_node()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        stop.set()
+        listener.join()
+        executor.shutdown()
+        states.shutdown()
+        node.state_listener.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0
 
 

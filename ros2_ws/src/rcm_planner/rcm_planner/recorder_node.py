@@ -33,7 +33,8 @@ from .bag.definitions import DefinitionError, message_class, message_definition,
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriter, Topic, qos_profile
 
 DEFAULT_TOPICS = ["/joint_states", "/rcm_planner/markers", "/rcm_planner/trajectory", "/rcm_planner/rcm_error",
-                  "/iiwa/joint_trajectory", "/robot_description"]
+                  "/iiwa/joint_trajectory", "/iiwa/active_trajectory", "/iiwa/trajectory_status",
+                  "/robot_description"]
 # Room for the messages that arrive while a chunk is compressed and written.
 SUBSCRIPTION_DEPTH = 100
 

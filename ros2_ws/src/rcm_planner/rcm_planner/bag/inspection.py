@@ -10,7 +10,8 @@ import numpy as np
 from .reader import BagReader
 
 JOINT_STATES, JOINT_STATE_TYPE = "/joint_states", "sensor_msgs/msg/JointState"
-TRAJECTORY, TRAJECTORY_TYPE = "/iiwa/joint_trajectory", "trajectory_msgs/msg/JointTrajectory"
+# What the simulator executed, each stamped with its start time in the joint states' clock.
+TRAJECTORY, TRAJECTORY_TYPE = "/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"
 
 
 @dataclass
@@ -35,24 +36,29 @@ def _ordered(names, values, joint_names) -> np.ndarray | None:
     return np.array([values[index[name]] for name in joint_names], dtype=float)
 
 
+def _stamp(header) -> int:
+    """ns: integers, as seconds since the epoch in a float lose sub-microsecond steps."""
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
 def _joint_states(reader: BagReader, joint_names) -> tuple[np.ndarray, np.ndarray]:
-    """Receive times [s from the bag's start] and positions of the complete joint states."""
+    """Stamps [ns] and positions of the complete joint states."""
     times, positions = [], []
-    for _, log_time, message in reader.decoded([JOINT_STATES]):
+    for _, _, message in reader.decoded([JOINT_STATES]):
         q = _ordered(message.name, message.position, joint_names)
         if q is not None:
-            times.append((log_time - reader.start) * 1e-9)
+            times.append(_stamp(message.header))
             positions.append(q)
-    return np.array(times), np.array(positions).reshape(-1, len(joint_names))
+    return np.array(times, dtype=np.int64), np.array(positions).reshape(-1, len(joint_names))
 
 
-def _trajectories(reader: BagReader, joint_names) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per trajectory: its point times [s from the bag's start] (the trajectory's receive time
-    plus time_from_start) and positions."""
+def _trajectories(reader: BagReader, joint_names, origin: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per executed trajectory: its point times [s since `origin` ns] (its start stamp plus
+    time_from_start, in the joint states' clock) and positions."""
     result = []
-    for _, log_time, message in reader.decoded([TRAJECTORY]):
-        received = (log_time - reader.start) * 1e-9
-        points = [(received + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
+    for _, _, message in reader.decoded([TRAJECTORY]):
+        started = (_stamp(message.header) - origin) * 1e-9
+        points = [(started + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
                    _ordered(message.joint_names, p.positions, joint_names)) for p in message.points]
         if points and all(q is not None for _, q in points):
             result.append((np.array([t for t, _ in points]), np.array([q for _, q in points])))
@@ -68,8 +74,10 @@ def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
         return None
     from ..core import JOINT_NAMES, RobotModel, tool_geometry
-    times, positions = _joint_states(reader, JOINT_NAMES)
-    trajectories = _trajectories(reader, JOINT_NAMES) if _has(reader, TRAJECTORY, TRAJECTORY_TYPE) else []
+    stamps, positions = _joint_states(reader, JOINT_NAMES)
+    origin = int(stamps[0]) if len(stamps) else 0
+    times = (stamps - origin) * 1e-9
+    trajectories = _trajectories(reader, JOINT_NAMES, origin) if _has(reader, TRAJECTORY, TRAJECTORY_TYPE) else []
     errors = []
     if trajectories:
         # A trajectory runs from its first point until its last, or until the next one arrives.

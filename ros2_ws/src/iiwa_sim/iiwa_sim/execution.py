@@ -1,0 +1,185 @@
+"""Trajectory execution as ROS 2 actions, as ros2_control's joint_trajectory_controller offers it:
+rcm_msgs/action/ExecuteTrajectory at /iiwa/execute_trajectory and, where control_msgs is installed
+(a full ROS 2 install), control_msgs/action/FollowJointTrajectory at /iiwa/follow_joint_trajectory.
+
+Every goal is validated (an invalid one ends at once with the reason), numbered like the topic goals,
+handed to the physics and followed to its end: feedback every FEEDBACK_PERIOD, a cancel request
+brings the arm to rest smoothly along the trajectory, a newer goal of any kind preempts it.
+"""
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rcm_msgs.action import ExecuteTrajectory
+
+from iiwa_needle_description import JOINT_NAMES
+
+from .physics import GoalState, Snapshot
+from .trajectory import GoalError
+
+FEEDBACK_PERIOD = 0.1        # s
+CANCEL_DECELERATION = 2.0    # rad/s^2 of the fastest joint: the planner's acceleration limit
+TERMINAL = (GoalState.SUCCEEDED, GoalState.PREEMPTED, GoalState.CANCELED)
+
+
+def segment_distance(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance [m] of `point` from the segment a-b (the needle: the RCM error)."""
+    along = b - a
+    s = float(np.clip((point - a) @ along / max(along @ along, 1e-300), 0.0, 1.0))
+    return float(np.linalg.norm(point - (a + s * along)))
+
+
+class Outcomes:
+    """End states of the goals that action executions wait for, reported by the physics thread."""
+
+    def __init__(self):
+        self._changed = threading.Condition()
+        self._ends: dict[int, tuple[GoalState, str, Snapshot] | None] = {}
+
+    def watch(self, goal_id: int) -> None:
+        with self._changed:
+            self._ends[goal_id] = None
+
+    def report(self, goal_id: int, state: GoalState, reason: str, snapshot: Snapshot) -> None:
+        with self._changed:
+            if state in TERMINAL and self._ends.get(goal_id, False) is None:
+                self._ends[goal_id] = (state, reason, snapshot)
+                self._changed.notify_all()
+
+    def wait(self, goal_id: int, timeout: float) -> tuple[GoalState, str, Snapshot] | None:
+        """The goal's end, once reported (and then forgotten), or None after `timeout` s."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._ends[goal_id] is not None, timeout)
+            end = self._ends[goal_id]
+            if end is not None:
+                del self._ends[goal_id]
+            return end
+
+
+class ExecuteTrajectoryMessages:
+    """rcm_msgs/action/ExecuteTrajectory: the port in the goal, the live RCM error in the feedback."""
+    action = ExecuteTrajectory
+    name = "/iiwa/execute_trajectory"
+    codes = {"succeeded": ExecuteTrajectory.Result.SUCCESSFUL, "invalid": ExecuteTrajectory.Result.INVALID_GOAL,
+             "preempted": ExecuteTrajectory.Result.PREEMPTED, "canceled": ExecuteTrajectory.Result.CANCELED,
+             "aborted": ExecuteTrajectory.Result.ABORTED}
+
+    @staticmethod
+    def rcm_point(goal) -> np.ndarray | None:
+        if len(goal.rcm_point) == 0:
+            return None
+        point = np.array([goal.rcm_point[0].x, goal.rcm_point[0].y, goal.rcm_point[0].z])
+        if not np.all(np.isfinite(point)):
+            raise GoalError(f"rcm_point must be finite, got {point.tolist()}")
+        return point
+
+    @staticmethod
+    def feedback(goal_id: int, snapshot: Snapshot, point: np.ndarray | None):
+        duration = snapshot.goal_duration
+        return ExecuteTrajectory.Feedback(
+            goal_id=goal_id, time_from_start=max(0.0, snapshot.goal_time),
+            progress=min(1.0, max(0.0, snapshot.goal_time / duration)) if duration > 0 else 1.0,
+            positions=snapshot.positions.tolist(),
+            rcm_error=math.nan if point is None else segment_distance(point, snapshot.tool_base, snapshot.tip))
+
+    @classmethod
+    def result(cls, outcome: str, message: str, goal_id: int, snapshot: Snapshot):
+        return ExecuteTrajectory.Result(error_code=cls.codes[outcome], message=message, goal_id=goal_id,
+                                        final_positions=snapshot.positions.tolist(),
+                                        final_time_from_start=max(0.0, snapshot.goal_time))
+
+
+class ExecutionServer:
+    """One action server over the simulator (node: iiwa_sim.sim_node.SimNode)."""
+
+    def __init__(self, node, messages, outcomes: Outcomes):
+        self._node, self._messages, self._outcomes = node, messages, outcomes
+        self.name = messages.name
+        self._server = ActionServer(node, messages.action, messages.name, execute_callback=self._execute,
+                                    goal_callback=lambda _: GoalResponse.ACCEPT,
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT,
+                                    callback_group=ReentrantCallbackGroup())
+
+    def destroy(self) -> None:
+        self._server.destroy()
+
+    def _execute(self, goal_handle):
+        node, messages = self._node, self._messages
+        request = goal_handle.request
+        goal_id = node.next_goal_id()
+        try:
+            trajectory = node.validate_trajectory(request.trajectory)
+            point = messages.rcm_point(request)
+        except GoalError as error:
+            node.reject(goal_id, f"{messages.name} goal", error)
+            goal_handle.abort()
+            return messages.result("invalid", str(error), goal_id, node.latest())
+        self._outcomes.watch(goal_id)
+        node.submit(goal_id, trajectory, request.trajectory)
+        end = self._follow(goal_handle, goal_id, point)
+        if end is None:
+            goal_handle.abort()
+            return messages.result("aborted", "the simulator stopped before the end", goal_id, node.latest())
+        state, reason, snapshot = end
+        outcome = {GoalState.SUCCEEDED: "succeeded", GoalState.CANCELED: "canceled",
+                   GoalState.PREEMPTED: "preempted"}[state]
+        {"succeeded": goal_handle.succeed, "canceled": goal_handle.canceled}.get(outcome, goal_handle.abort)()
+        return messages.result(outcome, reason, goal_id, snapshot)
+
+    def _follow(self, goal_handle, goal_id: int, point):
+        """Feedback until the goal ends; its end, or None when the simulator stops first."""
+        node, canceling = self._node, False
+        while True:
+            end = self._outcomes.wait(goal_id, FEEDBACK_PERIOD)
+            if end is not None:
+                return end
+            if not node.running:
+                return None
+            if goal_handle.is_cancel_requested and not canceling:
+                node.physics.cancel(goal_id, CANCEL_DECELERATION)
+                canceling = True
+            snapshot = node.latest()
+            if snapshot.goal_id == goal_id:
+                goal_handle.publish_feedback(self._messages.feedback(goal_id, snapshot, point))
+
+
+def follow_joint_trajectory_messages():
+    """control_msgs/action/FollowJointTrajectory where control_msgs is installed (a full ROS 2
+    install; not on PyPI), else None."""
+    try:
+        from control_msgs.action import FollowJointTrajectory
+    except ImportError:
+        return None
+    from trajectory_msgs.msg import JointTrajectoryPoint
+
+    class FollowJointTrajectoryMessages:
+        action = FollowJointTrajectory
+        name = "/iiwa/follow_joint_trajectory"
+        codes = {"succeeded": FollowJointTrajectory.Result.SUCCESSFUL,
+                 "invalid": FollowJointTrajectory.Result.INVALID_GOAL,
+                 "preempted": FollowJointTrajectory.Result.SUCCESSFUL,   # aborted; the string says why
+                 "canceled": FollowJointTrajectory.Result.SUCCESSFUL,
+                 "aborted": FollowJointTrajectory.Result.SUCCESSFUL}
+
+        @staticmethod
+        def rcm_point(goal):
+            return None
+
+        @staticmethod
+        def feedback(goal_id: int, snapshot: Snapshot, point):
+            feedback = FollowJointTrajectory.Feedback(joint_names=list(JOINT_NAMES))
+            feedback.desired = JointTrajectoryPoint(positions=snapshot.commanded.tolist())
+            feedback.actual = JointTrajectoryPoint(positions=snapshot.positions.tolist(),
+                                                   velocities=snapshot.velocities.tolist())
+            feedback.error = JointTrajectoryPoint(positions=(snapshot.commanded - snapshot.positions).tolist())
+            return feedback
+
+        @classmethod
+        def result(cls, outcome: str, message: str, goal_id: int, snapshot: Snapshot):
+            return FollowJointTrajectory.Result(error_code=cls.codes[outcome], error_string=f"{outcome}: {message}")
+
+    return FollowJointTrajectoryMessages

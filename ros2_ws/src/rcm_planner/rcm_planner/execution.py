@@ -1,0 +1,143 @@
+"""Executing a trajectory on the arm: a client of the simulator's (controller's)
+/iiwa/execute_trajectory action (rcm_msgs/action/ExecuteTrajectory), shared by planner_node
+(`execute: true`) and RcmPlannerClient.execute / cancel.
+
+An execution succeeds only when the controller accepted the goal and reported it finished: no
+answer, no server, a rejection, a preemption or a simulator that stops sending joint states are
+failures, each with its reason.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Callable
+
+from geometry_msgs.msg import Point
+from rclpy.action import ActionClient
+from rcm_msgs.action import ExecuteTrajectory
+from trajectory_msgs.msg import JointTrajectory
+
+ACTION = "/iiwa/execute_trajectory"
+SERVER_WAIT = 5.0     # s for the action server (right after a bring-up, discovery takes seconds)
+ANSWER_WAIT = 5.0     # s for the controller to accept or reject a goal
+RESULT_MARGIN = 10.0  # s beyond the trajectory's duration to wait for its result
+POLL = 0.1            # s between looks at the watchdog while waiting for a result
+
+
+class ExecutionCode(IntEnum):
+    """The action's result codes (rcm_msgs/action/ExecuteTrajectory), and the client's own failures."""
+    SUCCESSFUL = ExecuteTrajectory.Result.SUCCESSFUL
+    INVALID_GOAL = ExecuteTrajectory.Result.INVALID_GOAL
+    PREEMPTED = ExecuteTrajectory.Result.PREEMPTED
+    CANCELED = ExecuteTrajectory.Result.CANCELED
+    ABORTED = ExecuteTrajectory.Result.ABORTED
+    UNAVAILABLE = -10        # no action server
+    NO_ANSWER = -11          # the goal or its result did not come in time
+    SIMULATOR_STOPPED = -12  # the joint states stopped during the execution
+
+
+@dataclass(frozen=True)
+class ExecutionOutcome:
+    code: ExecutionCode
+    message: str
+    goal_id: int = 0
+    final_positions: list[float] = field(default_factory=list)   # rad, measured at the end
+
+    @property
+    def succeeded(self) -> bool:
+        return self.code == ExecutionCode.SUCCESSFUL
+
+    def describe(self) -> str:
+        """What a plan response says about it."""
+        return "executed" if self.succeeded else f"execution failed: {self.message}"
+
+
+def duration_of(trajectory: JointTrajectory) -> float:
+    last = trajectory.points[-1].time_from_start if trajectory.points else None
+    return 0.0 if last is None else last.sec + 1e-9 * last.nanosec
+
+
+@dataclass
+class Execution:
+    """A goal the controller accepted: its handle, and the latest feedback."""
+    duration: float                                   # s, the trajectory's
+    handle: object = None                             # rclpy ClientGoalHandle
+    feedback: ExecuteTrajectory.Feedback | None = None
+
+    def on_feedback(self, message) -> None:
+        self.feedback = message.feedback
+
+
+class TrajectoryExecutor:
+    """A node's client of /iiwa/execute_trajectory (one action client for any number of goals).
+    `wait(future, timeout) -> bool` waits for an rclpy future: by spinning the node (a client that
+    owns its executor) or by polling it (a node spun by other threads)."""
+
+    def __init__(self, node, wait: Callable, callback_group=None):
+        self._client = ActionClient(node, ExecuteTrajectory, ACTION, callback_group=callback_group)
+        self._wait = wait
+
+    def destroy(self) -> None:
+        self._client.destroy()
+
+    def send(self, trajectory: JointTrajectory, rcm_point=None) -> Execution | ExecutionOutcome:
+        """Send the goal: the Execution once the controller accepted it, else the outcome saying why not."""
+        if not self._client.wait_for_server(timeout_sec=SERVER_WAIT):
+            return ExecutionOutcome(ExecutionCode.UNAVAILABLE, f"no {ACTION} action server within "
+                                                               f"{SERVER_WAIT:g} s (is the simulator running?)")
+        goal = ExecuteTrajectory.Goal(trajectory=JointTrajectory(joint_names=trajectory.joint_names,
+                                                                 points=trajectory.points))
+        if rcm_point is not None:
+            goal.rcm_point = [Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))]
+        execution = Execution(duration_of(trajectory))
+        future = self._client.send_goal_async(goal, feedback_callback=execution.on_feedback)
+        if not self._wait(future, ANSWER_WAIT):
+            return ExecutionOutcome(ExecutionCode.NO_ANSWER, f"{ACTION} did not answer the goal within "
+                                                             f"{ANSWER_WAIT:g} s")
+        execution.handle = future.result()
+        if not execution.handle.accepted:
+            return ExecutionOutcome(ExecutionCode.INVALID_GOAL, f"{ACTION} refused the goal")
+        return execution
+
+    def result(self, execution: Execution, timeout: float | None = None,
+               watchdog: Callable[[], str] = lambda: "") -> ExecutionOutcome:
+        """The goal's outcome; gives up after `timeout` s (default: its duration + RESULT_MARGIN), or
+        as soon as watchdog() names a reason (a killed simulator sends no result)."""
+        timeout = execution.duration + RESULT_MARGIN if timeout is None else timeout
+        future = execution.handle.get_result_async()
+        deadline = time.monotonic() + timeout
+        while not self._wait(future, POLL):
+            if reason := watchdog():
+                return ExecutionOutcome(ExecutionCode.SIMULATOR_STOPPED, reason)
+            if time.monotonic() > deadline:
+                return ExecutionOutcome(ExecutionCode.NO_ANSWER, f"no result from the simulator within "
+                                                                 f"{timeout:.0f} s")
+        result = future.result().result
+        known = result.error_code in ExecutionCode._value2member_map_
+        code = ExecutionCode(result.error_code) if known else ExecutionCode.ABORTED
+        message = f"preempted by a newer trajectory ({result.message})" if code == ExecutionCode.PREEMPTED \
+            else result.message
+        return ExecutionOutcome(code, message, result.goal_id, list(result.final_positions))
+
+    def execute(self, trajectory: JointTrajectory, rcm_point=None,
+                watchdog: Callable[[], str] = lambda: "") -> ExecutionOutcome:
+        """Send and wait for the end."""
+        sent = self.send(trajectory, rcm_point)
+        return sent if isinstance(sent, ExecutionOutcome) else self.result(sent, watchdog=watchdog)
+
+    def cancel(self, execution: Execution, timeout: float = ANSWER_WAIT) -> bool:
+        """Ask the controller to stop the goal (smoothly, along its trajectory); True when it accepted
+        the request. The goal's result then says CANCELED and where it stopped."""
+        future = execution.handle.cancel_goal_async()
+        return self._wait(future, timeout) and len(future.result().goals_canceling) > 0
+
+
+def poll_future(future, timeout: float) -> bool:
+    """For a node spun by other threads: whether `future` completes within `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.002)
+    return True
