@@ -36,7 +36,6 @@ def test_both_seed_problems_load(strict, report_problem):
     assert strict.checks.edges == "dense" and report_problem.checks.edges == "nodes_only"
     assert report_problem.constraint.tolerance == 0.02 and not report_problem.constraint.has_orientation
     np.testing.assert_allclose(np.linalg.norm(strict.constraint.outward_normal), 1.0)
-    assert strict.planner_settings == {} and report_problem.planner_settings["goal_bias"] == 0.7
 
 
 def test_seed_start_and_goal_are_off_the_rcm_by_the_reported_amounts(robot, strict):

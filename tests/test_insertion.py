@@ -12,7 +12,8 @@ from rcm_msgs.srv import PlanInsertion
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import ErrorCode, PlanRequest, RcmConstraint, RcmPlanner, tool_geometry
-from rcm_planner.core.insertion import InsertionPlanner, InsertionRequest, body_entry_violation
+from rcm_planner.core import body_entry_violation
+from rcm_planner.core.insertion import InsertionPlanner, InsertionRequest
 from rcm_planner.core.ik import solve_tip_ik
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

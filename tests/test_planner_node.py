@@ -121,6 +121,9 @@ def test_bad_requests_get_codes_and_the_node_keeps_serving(planner):
 @pytest.mark.parametrize("parameter, words", [
     ("problem:=no_such_problem", ["problem 'no_such_problem' not found", "seed_patient"]),
     ("checks.orientation:=false", ["checks.orientation must be on", "torso"]),
+    ("planners.rrt.goal_bais:=0.5", ["unknown parameters ['planners.rrt.goal_bais']"]),
+    ("planners.rrt_star.neighbourhood_radius:=-1.0", ["planners.rrt_star.neighbourhood_radius must be a positive"]),
+    ("default_planner:=prm", ["default_planner 'prm' is not one of"]),
 ])
 def test_bad_parameters_stop_the_node_with_one_clear_line(parameter, words):
     import subprocess

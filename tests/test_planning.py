@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
-from rcm_planner.core import RcmConstraint, RobotModel, ValidityChecker, tool_geometry
-from rcm_planner.core.planners import PLANNERS
-from rcm_planner.core.planning import ErrorCode, PlannerSettings, PlanRequest, RcmPlanner
+from dataclasses import replace
+
+from rcm_planner.core import (PLANNER_NAMES, ErrorCode, PlannerSettings, PlanRequest, RcmConstraint, RcmPlanner,
+                              RobotModel, ValidityChecker, tool_geometry)
 
 SEEDS = {"rrt": 2, "rrt_star": 2, "informed_rrt_star": 2, "rrt_connect": 1}
 
@@ -17,8 +18,7 @@ def robot():
 @pytest.fixture(scope="module")
 def planners(robot):
     strict = RcmPlanner(PlannerSettings.load(), robot)
-    report = RcmPlanner(PlannerSettings.from_dict({**PlannerSettings.load().__dict__, "problem": "seed_report",
-                                                   "checks": {}}), robot)
+    report = RcmPlanner(replace(PlannerSettings.load(), problem="seed_report", checks={}), robot)
     return {"seed_patient": strict, "seed_report": report}
 
 
@@ -32,7 +32,7 @@ def independent_max_rcm_error(robot, positions, point, per_edge=50):
 
 
 @pytest.mark.parametrize("problem", ["seed_patient", "seed_report"])
-@pytest.mark.parametrize("name", sorted(PLANNERS))
+@pytest.mark.parametrize("name", PLANNER_NAMES)
 def test_each_planner_solves_the_seed_problems(robot, planners, problem, name):
     planner = planners[problem]
     p = planner.problem
@@ -81,10 +81,9 @@ def test_same_seed_same_plan(planners, name):
 
 
 def test_projection_option_puts_the_star_planners_on_the_manifold(robot):
-    settings = PlannerSettings.load()
-    planners = dict(settings.planners)
-    planners["rrt_star"] = {**planners["rrt_star"], "projection": True}
-    planner = RcmPlanner(PlannerSettings.from_dict({**settings.__dict__, "planners": planners}), robot)
+    values = PlannerSettings.load().as_dict()
+    values["planners"]["rrt_star"]["projection"] = True
+    planner = RcmPlanner(PlannerSettings.from_dict(values), robot)
     p = planner.problem
     result = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, seed=3))
     assert result.success, result.message
@@ -169,3 +168,35 @@ def test_execution_margin_keeps_plans_inside_the_tolerance_unless_the_start_is_n
     assert checker.check(start).ok, checker.check(start).message()
     result = planner.plan(PlanRequest(planner="rrt_connect", start=start, goal=p.goal, seed=1))
     assert result.success, result.message
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda v: v["planners"]["rrt"].update(goal_bais=0.5), ["planners.rrt", "unknown ['goal_bais']"]),
+    (lambda v: v["planners"]["rrt_connect"].pop("max_step"), ["planners.rrt_connect", "missing ['max_step']"]),
+    (lambda v: v["planners"].pop("rrt"), ["planners must be exactly"]),
+    (lambda v: v["planners"]["rrt"].update(goal_bias=1.0), ["goal_bias must be below 1"]),
+    (lambda v: v["planners"]["rrt"].update(projection="yes"), ["projection must be true or false"]),
+    (lambda v: v.update(shortcut_atempts=3), ["unknown planner settings: ['shortcut_atempts']"]),
+    (lambda v: v.pop("time_limit"), ["missing ['time_limit']"]),
+    (lambda v: v["checks"].update(orientaton=False), ["unknown checks: ['orientaton']"]),
+], ids=["misspelt", "missing", "planner missing", "bias", "bool", "node misspelt", "node missing", "checks"])
+def test_planner_settings_name_what_is_wrong(change, words):
+    values = PlannerSettings.load().as_dict()
+    change(values)
+    with pytest.raises(ValueError) as error:
+        PlannerSettings.from_dict(values)
+    for word in words:
+        assert word in str(error.value)
+
+
+def test_a_default_iteration_count_is_no_reason_to_give_up_without_a_path(planners):
+    """The seed planners go on past their max_iterations to the first solution (within the time
+    limit); a max_iterations given by the request is a hard limit."""
+    planner = planners["seed_patient"]
+    p, budget = planner.problem, planner.settings.planners["rrt"].max_iterations
+    for seed in range(1, 9):
+        result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, seed=seed))
+        assert result.success, result.message
+        assert result.search.first_solution_iteration == result.search.iterations
+    star = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, seed=2)).search
+    assert star.iterations == max(budget, star.first_solution_iteration) and star.first_solution_iteration > 0

@@ -20,7 +20,7 @@ from .description import JOINT_NAMES, DescriptionError, named_pose, problems_dir
 from .scene import SceneError, Shape, parse_shapes
 
 KNOWN_KEYS = {"name", "base", "robot", "rcm", "checks", "start", "goal", "home", "goal_tolerance",
-              "max_iterations", "planner_settings", "obstacles"}
+              "max_iterations", "obstacles"}
 
 
 class ProblemError(DescriptionError):
@@ -44,7 +44,6 @@ class ProblemFile:
     home: np.ndarray | None         # rad: the needle outside the body (insertions start here)
     goal_tolerance: float           # rad, joint-space L2
     max_iterations: int
-    planner_settings: dict
     shapes: tuple[Shape, ...]
 
 
@@ -140,7 +139,7 @@ def load_problem_file(name_or_path: str | os.PathLike) -> ProblemFile:
                        start=_configuration(data.get("start"), f"{where}: start"),
                        goal=_configuration(data.get("goal"), f"{where}: goal"), home=home,
                        goal_tolerance=goal_tolerance, max_iterations=max_iterations,
-                       planner_settings=_mapping(data, "planner_settings", where), shapes=shapes)
+                       shapes=shapes)
 
 
 def load_scene(name_or_path: str | os.PathLike) -> tuple[Shape, ...]:

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 from iiwa_needle_description import Shape
 
-from .core import (PLANNERS, CheckSettings, Obstacle, PlannerSettings, PlanRequest, RcmPlanner, RobotModel,
+from .core import (PLANNER_NAMES, CheckSettings, Obstacle, PlannerSettings, PlanRequest, RcmPlanner, RobotModel,
                    ValidityChecker, path_metrics, problem_path, project_to_rcm)
 
 try:
@@ -537,7 +537,7 @@ def add_command(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="reproduce the seed's experiment, side by side with OMPL (offline)")
     bench.add_argument("--problem", nargs="+", default=list(SCENES), help="scenes (problem names or YAML files)")
     bench.add_argument("--trials", type=int, default=30, help="trials per planner, seeds 1..N")
-    bench.add_argument("--planners", nargs="*", choices=sorted(PLANNERS), help="ours (default: all)")
+    bench.add_argument("--planners", nargs="*", choices=PLANNER_NAMES, help="ours (default: all)")
     bench.add_argument("--time-limit", type=float, default=5.0, help="s per trial, ours and OMPL's")
     bench.add_argument("--scaling-trials", type=int, default=10, help="trials per point of the scaling study")
     bench.add_argument("--no-ompl", action="store_true", help="skip the OMPL side")

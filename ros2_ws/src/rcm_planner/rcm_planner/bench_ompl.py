@@ -24,13 +24,13 @@ from ompl import util as ou
 
 from .core import RobotData, ValidityChecker, path_metrics, rcm_residual, rcm_residual_jacobian
 from .core.metrics import path_length
-from .core.planners import ConstrainedSpace
+from .core.space import ConstrainedSpace
 
 VERSION = metadata.version("ompl")
 
 SPACES = {"PJ": "ProjectedStateSpace", "AT": "AtlasStateSpace", "TB": "TangentBundleStateSpace",
           "RV": "RealVectorStateSpace, rejecting"}
-PLANNERS = ("RRTConnect", "RRT", "RRTstar", "InformedRRTstar")
+OMPL_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "InformedRRTstar")
 OPTIMIZING = frozenset({"RRTstar", "InformedRRTstar"})
 COUNTERPART = {"RRTConnect": "rrt_connect", "RRT": "rrt", "RRTstar": "rrt_star",
                "InformedRRTstar": "informed_rrt_star"}
@@ -47,7 +47,7 @@ SEED_GOAL_BIAS = 0.7
 @dataclass(frozen=True)
 class OmplConfig:
     space: str     # key of SPACES
-    planner: str   # one of PLANNERS
+    planner: str   # one of OMPL_PLANNERS
 
     @property
     def name(self) -> str:
@@ -79,7 +79,7 @@ class OmplConfig:
                 "counterpart": self.counterpart}
 
 
-CONFIGS = tuple(OmplConfig(space, planner) for space in SPACES for planner in PLANNERS)
+CONFIGS = tuple(OmplConfig(space, planner) for space in SPACES for planner in OMPL_PLANNERS)
 
 
 class RcmManifold(ob.Constraint):

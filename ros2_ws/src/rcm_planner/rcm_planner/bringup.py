@@ -158,8 +158,7 @@ class Bringup:
 
 def problem_file() -> Path:
     """The planner's default problem file (`problem` in config/planner_node.yaml)."""
-    from .core import PlannerSettings, ProblemError
-    from .core.problem import problem_path
+    from .core import PlannerSettings, ProblemError, problem_path
     try:
         return problem_path(PlannerSettings.load().problem)
     except ProblemError as error:

@@ -22,10 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from .bringup import Bringup, standard_nodes
-from .core import RcmPlanner, tool_geometry
-from .core.insertion import body_entry_violation
+from .core import RcmPlanner, body_entry_violation, tool_geometry
 
-PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
+DEMO_PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 OUT = Path("out/demo")
 RETURN_TOLERANCE = 2e-3   # rad: close enough to the start not to plan a return first
 
@@ -242,7 +241,7 @@ def main(args) -> int:
             # From outside the body through the port, then under the RCM to the seed's start.
             runs.append(demo.hybrid("insertion", start=demo.states.latest(), goal=problem.start))
             _print_hybrid(runs[-1])
-            for planner in PLANNERS:
+            for planner in DEMO_PLANNERS:
                 row = demo.run(planner)
                 rows.append(row)
                 print(f"{planner:>18}: planned in {row['planning_time'] * 1e3:6.1f} ms, executed RCM error "
@@ -283,7 +282,7 @@ def main(args) -> int:
     over = [r["planner"] for r in rows if not r["max_executed_rcm_error"] <= constraint.tolerance]
     over += [r["run"] for r in runs if not r["max_executed_rcm_error_inserted"] <= constraint.tolerance]
     entered = [f"{r['run']}: {r['first_violation']}" for r in runs if not r["outside_or_through_port"]]
-    if failure or len(rows) < len(PLANNERS) or len(runs) < 2 or over or entered:
+    if failure or len(rows) < len(DEMO_PLANNERS) or len(runs) < 2 or over or entered:
         why = failure or "; ".join(filter(None, [
             over and "executed RCM error over the tolerance for " + ", ".join(over),
             entered and "the body was entered beside the port: " + "; ".join(entered)]))

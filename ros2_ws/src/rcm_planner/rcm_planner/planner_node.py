@@ -74,10 +74,14 @@ class PlannerNode(Node):
         """state_listener_args: the command line's ROS arguments for the companion node that takes the
         joint states (without the node-name remap, which would give it this node's name)."""
         super().__init__("planner_node")
-        defaults = PlannerSettings.load().__dict__
+        defaults = PlannerSettings.load().as_dict()
         for name, value in _flatten("", defaults).items():
             self.declare_parameter(name, value)
         values = {name: self.get_parameter(name).value for name in _flatten("", defaults)}
+        # rclpy ignores overrides of parameters nobody declared: a misspelt one would go unnoticed.
+        unknown = set(getattr(self, "_parameter_overrides", {})) - set(values) - {"use_sim_time"}
+        if unknown:
+            raise ValueError(f"unknown parameters {sorted(unknown)} (see config/planner_node.yaml)")
         self.planner = RcmPlanner(PlannerSettings.from_dict(_nest(values)))
         self.insertion = InsertionPlanner(self.planner)
         self.robot = self.planner.robot

@@ -25,25 +25,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .checks import CheckReport, ValidityChecker
+from .checks import NEEDLE_MODES, CheckReport
 from .constraint import RcmConstraint, tool_geometry
-from .ik import solve_tip_ik, track_tip
+from .ik import solve_tip_ik
+from .insertion_line import StraightLines, insertion_axes
 from .metrics import PlanMetrics, path_metrics
-from .planners import PLANNERS, ConstrainedSpace, PlanningTask
-from .planning import (ErrorCode, MAX_TIME_LIMIT, PlanError, PlanRequest, RcmPlanner, _bounded, _configuration,
-                       _limit_violation)
+from .pipeline import PlanRequest, RcmPlanner
 from .postprocess import TimeParameterizationError, TimedTrajectory
-from .robot import RobotData
+from .requests import ErrorCode, PlanError
+from .search import PlanningTask
+from .space import ConstrainedSpace
 
 MAX_APPROACH_DISTANCE = 0.5   # m
-TILT_STEP = math.radians(15.0)  # rings of tilted insertion axes tried when the normal is not reachable
-AZIMUTHS = 6                    # axes per ring
-MAX_AXES = 25                   # insertion axes tried at most: the normal and four rings (to 60 deg)
-APPROACH_RESTARTS = 8           # random IK restarts per axis, after the seeds (start, pose continuation)
-LINE_TOLERANCE = 1e-9           # m: IK residual of every configuration on the insertion line
-LINE_ITERATIONS = 20
+APPROACH_RESTARTS = 8         # random IK restarts per axis, after the seeds (start, pose continuation)
 FREE_SPACE_PLANNER = "rrt_connect"
-CONTINUATION_STEPS = 20         # tool poses between the start's and the approach pose's (IK seed)
 
 
 @dataclass(frozen=True)
@@ -59,6 +54,26 @@ class InsertionRequest:
     retract: bool = False
     seed: int = 0
     time_limit: float = 0.0
+
+
+@dataclass(frozen=True)
+class _Job:
+    """One request's validated fields, its checkers (by needle mode) and straight lines."""
+    start: np.ndarray
+    goal: np.ndarray | None
+    goal_tip: np.ndarray | None
+    constraint: RcmConstraint
+    checkers: dict
+    lines: StraightLines
+    approach: float               # m
+    depth: float                  # m
+    free_planner: str
+    seed: int
+    started: float                # time.perf_counter() at arrival
+    deadline: float
+
+    def remaining(self) -> float:
+        return max(1e-3, self.deadline - time.perf_counter())
 
 
 @dataclass
@@ -85,48 +100,6 @@ class InsertionResult:
         return float(times[first])
 
 
-class _LineChecker:
-    """The checks of a straight insertion / retraction: everything but the needle's relation to the
-    body on every edge (on_axis), and the RCM with the port checks once the tip is past the port
-    (through_port). Quacks like a ValidityChecker for ConstrainedSpace and time_parameterize."""
-
-    def __init__(self, on_axis: ValidityChecker, through_port: ValidityChecker, inside):
-        self.on_axis, self.through_port, self.inside = on_axis, through_port, inside
-        self.robot, self.constraint = on_axis.robot, on_axis.constraint
-
-    def check_edge(self, q0, q1):
-        report = self.on_axis.check_edge(q0, q1)
-        if report.ok and self.inside(q0) and self.inside(q1):
-            report = self.through_port.check_edge(q0, q1)
-        return report
-
-    def check(self, q) -> CheckReport:
-        return (self.through_port if self.inside(q) else self.on_axis).check(q)
-
-
-def _unit_perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    first = np.cross(axis, helper)
-    first /= np.linalg.norm(first)
-    return first, np.cross(axis, first)
-
-
-def insertion_axes(constraint: RcmConstraint) -> list[np.ndarray]:
-    """Candidate insertion directions (base -> tip): the inward normal first, then rings of tilted
-    ones up to max_tilt (the half-space check alone allows no tilt here: a grazing needle is no
-    insertion)."""
-    inward = -constraint.outward_normal
-    axes = [inward]
-    first, second = _unit_perpendiculars(inward)
-    tilt = TILT_STEP
-    while tilt <= constraint.max_tilt + 1e-9 and len(axes) < MAX_AXES:
-        for k in range(AZIMUTHS):
-            turn = 2.0 * math.pi * (k + 0.5 * (round(tilt / TILT_STEP) % 2)) / AZIMUTHS
-            axes.append(math.cos(tilt) * inward + math.sin(tilt) * (math.cos(turn) * first + math.sin(turn) * second))
-        tilt += TILT_STEP
-    return axes[:MAX_AXES]
-
-
 class InsertionPlanner:
     """Plans insertion / retraction requests with the checks and settings of an RcmPlanner."""
 
@@ -138,173 +111,133 @@ class InsertionPlanner:
     def plan(self, request: InsertionRequest) -> InsertionResult:
         started = time.perf_counter()
         try:
-            return self._plan(request, started)
+            job = self._job(request, started)
+            phases, axis = self._retraction(job) if request.retract else self._insertion(job)
+            return self._result(phases, axis, job.constraint, started)
         except PlanError as error:
             return InsertionResult(False, error.code, str(error),
                                    metrics=PlanMetrics.of_failure(time.perf_counter() - started))
 
     # -- request -------------------------------------------------------------------------------
-    def _plan(self, request: InsertionRequest, started: float) -> InsertionResult:
-        planner, robot, settings = self.planner, self.robot, self.settings
+    def _job(self, request: InsertionRequest, started: float) -> _Job:
+        planner, robot, settings, validator = self.planner, self.robot, self.settings, self.planner.validator
         constraint = planner.request_constraint(request.constraint)
         if not constraint.has_orientation:
             raise PlanError(ErrorCode.INVALID_REQUEST, "insertion needs the port's rcm.outward_normal (the "
                             "insertion axis is its inward direction); it is zero")
-        approach = _bounded(request.approach_distance, "approach_distance", MAX_APPROACH_DISTANCE,
-                            settings.approach_distance)
-        depth = _bounded(request.insertion_depth, "insertion_depth", robot.tool_length, settings.insertion_depth)
+        approach = validator.positive(request.approach_distance, "approach_distance", MAX_APPROACH_DISTANCE,
+                                      settings.approach_distance)
+        depth = validator.positive(request.insertion_depth, "insertion_depth", robot.tool_length,
+                                   settings.insertion_depth)
         if planner.checks.safety_radius and 0.0 < constraint.safety_radius < depth:
             raise PlanError(ErrorCode.INVALID_REQUEST, f"insertion_depth {depth:g} m takes the tip out of the "
                             f"safety sphere (rcm.safety_radius {constraint.safety_radius:g} m)")
-        time_limit = _bounded(request.time_limit, "time_limit", MAX_TIME_LIMIT, settings.time_limit)
-        free_planner = request.planner or FREE_SPACE_PLANNER
-        if free_planner not in PLANNERS:
-            raise PlanError(ErrorCode.UNKNOWN_PLANNER,
-                            f"unknown planner {free_planner!r}; known: {', '.join(sorted(PLANNERS))}")
-        if request.start is None:
-            raise PlanError(ErrorCode.NO_JOINT_STATE, "no start given and no current joint state")
-        start = _configuration(request.start, "start", ErrorCode.INVALID_START, robot)
-        if planner.checks.joint_limits and (violation := _limit_violation(robot, start)):
-            raise PlanError(ErrorCode.INVALID_START, f"start: {violation}")
-        goal = None
-        if request.goal is not None and len(request.goal) > 0:
-            goal = _configuration(request.goal, "goal", ErrorCode.INVALID_GOAL, robot)
+        time_limit = validator.time_limit(request.time_limit, settings.time_limit)
+        free_planner = validator.planner(request.planner, FREE_SPACE_PLANNER)
+        start, goal = validator.start(request.start), validator.goal(request.goal)
         if request.retract and request.goal_tip is not None:
             raise PlanError(ErrorCode.INVALID_REQUEST, "goal_tip has no meaning for a retraction: give goal "
                             "(7 joint angles, needle outside the body) to move on to after it, or nothing")
-        if request.goal_tip is not None and not np.all(np.isfinite(np.asarray(request.goal_tip, dtype=float))):
-            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip must be 3 finite coordinates (m), got "
-                            f"{np.asarray(request.goal_tip, dtype=float).tolist()}")
-        checkers = {mode: planner.checker(constraint, mode) for mode in ("through_port", "outside", "on_axis")}
-        deadline = started + time_limit
-        if request.retract:
-            phases, axis = self._retraction(start, goal, constraint, checkers, approach, free_planner,
-                                            request.seed, started, deadline)
-        else:
-            phases, axis = self._insertion(start, goal, request.goal_tip, constraint, checkers, approach, depth,
-                                           free_planner, request.seed, started, deadline)
-        return self._result(phases, axis, constraint, started)
+        checkers = {mode: planner.checker(constraint, mode) for mode in NEEDLE_MODES}
+        return _Job(start, goal, validator.goal_tip(request.goal_tip), constraint, checkers,
+                    StraightLines(robot, checkers, settings.insertion_step), approach, depth, free_planner,
+                    request.seed, started, started + time_limit)
 
     # -- phases --------------------------------------------------------------------------------
-    def _insertion(self, start, goal, goal_tip, constraint, checkers, approach, depth, free_planner, seed,
-                   started, deadline):
-        outside = checkers["outside"]
-        report = outside.check(start)
+    def _insertion(self, job: _Job):
+        report = job.checkers["outside"].check(job.start)
         if not report.ok:
-            raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, checkers, start))
-        rng = np.random.default_rng(seed if seed else None)
-        line, reasons, tilt = None, [], 0.0
-        inward = -constraint.outward_normal
-        for axis in insertion_axes(constraint):
-            if reasons and time.perf_counter() > deadline:
-                break
-            tilt = max(tilt, math.acos(max(-1.0, min(1.0, float(axis @ inward)))))
-            target = constraint.point - approach * axis
-            seeds = [q for q in (self._pose_continuation(start, target, axis), start) if q is not None]
-            ik = solve_tip_ik(outside, target, seeds, rng, random_restarts=APPROACH_RESTARTS)
-            if ik.q is None:
-                reasons.append(f"approach pose: {ik.reason}")
-                continue
-            try:
-                line = self._line(ik.q, constraint.point, axis, -approach, depth, checkers)
-                break
-            except PlanError as error:
-                reasons.append(f"insertion: {error}")
-        if line is None:
-            tried = f"{len(reasons)} insertion ax{'i' if len(reasons) == 1 else 'e'}s"
-            raise PlanError(ErrorCode.PORT_UNREACHABLE,
-                            f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} deg from the "
-                            f"inward normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, "
-                            f"approach_distance {approach:g} m, insertion_depth {depth:g} m); along the normal: "
-                            f"{reasons[0]}")
-        phases = [("approach", *self._free_motion(start, line[0], checkers, free_planner, seed, started,
-                                                  deadline, "the approach pose")),
-                  ("insertion", self._time_line(line, constraint.point, axis, checkers), None)]
-        if goal is not None or goal_tip is not None:
-            result = self.planner.plan(PlanRequest(start=line[-1], goal=goal, goal_tip=goal_tip,
-                                                   constraint=constraint, seed=seed,
-                                                   time_limit=max(1e-3, deadline - time.perf_counter())))
+            raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, job))
+        line, axis = self._insertion_line(job)
+        phases = [("approach", *self._free_motion(job, job.start, line[0], "the approach pose")),
+                  ("insertion", self._time_line(job, line, job.constraint.point, axis), None)]
+        if job.goal is not None or job.goal_tip is not None:
+            result = self.planner.plan(PlanRequest(start=line[-1], goal=job.goal, goal_tip=job.goal_tip,
+                                                   constraint=job.constraint, seed=job.seed,
+                                                   time_limit=job.remaining()))
             if not result.success:
                 raise PlanError(result.code, f"rcm_motion after the insertion: {result.message}")
             phases.append(("rcm_motion", result.trajectory, result.search))
         return phases, axis
 
-    def _retraction(self, start, goal, constraint, checkers, approach, free_planner, seed, started, deadline):
-        report = checkers["through_port"].check(start)
+    def _insertion_line(self, job: _Job) -> tuple[np.ndarray, np.ndarray]:
+        """The first insertion axis (normal, then tilted rings) with an approach pose and a straight
+        line from it to the depth: the line's configurations and the axis."""
+        constraint, approach = job.constraint, job.approach
+        rng = np.random.default_rng(job.seed if job.seed else None)
+        reasons, tilt, inward = [], 0.0, -constraint.outward_normal
+        for axis in insertion_axes(constraint):
+            if reasons and time.perf_counter() > job.deadline:
+                break
+            tilt = max(tilt, math.acos(max(-1.0, min(1.0, float(axis @ inward)))))
+            target = constraint.point - approach * axis
+            seeds = [q for q in (job.lines.pose_continuation(job.start, target, axis), job.start) if q is not None]
+            ik = solve_tip_ik(job.checkers["outside"], target, seeds, rng, random_restarts=APPROACH_RESTARTS)
+            if ik.q is None:
+                reasons.append(f"approach pose: {ik.reason}")
+                continue
+            try:
+                return job.lines.line(ik.q, constraint.point, axis, -approach, job.depth), axis
+            except PlanError as error:
+                reasons.append(f"insertion: {error}")
+        tried = f"{len(reasons)} insertion ax{'i' if len(reasons) == 1 else 'e'}s"
+        raise PlanError(ErrorCode.PORT_UNREACHABLE,
+                        f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} deg from the inward "
+                        f"normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, approach_distance "
+                        f"{approach:g} m, insertion_depth {job.depth:g} m); along the normal: {reasons[0]}")
+
+    def _retraction(self, job: _Job):
+        report = job.checkers["through_port"].check(job.start)
         if not report.ok:
             raise PlanError(ErrorCode.INVALID_START, f"a retraction starts with the needle through the port; the "
                             f"start violates {report.message()}")
-        if goal is not None and not (report := checkers["outside"].check(goal)).ok:
+        if job.goal is not None and not (report := job.checkers["outside"].check(job.goal)).ok:
             raise PlanError(ErrorCode.INVALID_GOAL, f"goal (after the retraction, needle outside) violates "
                             f"{report.message()}")
-        base, tip = self.robot.create_data().tool(start)
+        base, tip = self.robot.create_data().tool(job.start)
         axis = (tip - base) / np.linalg.norm(tip - base)
         # Out along the needle's own axis: its point nearest the port stays where it is.
-        anchor = base + float((constraint.point - base) @ axis) * axis
+        anchor = base + float((job.constraint.point - base) @ axis) * axis
         inserted = float((tip - anchor) @ axis)
         phases = []
         try:
-            line = self._line(start, anchor, axis, inserted, -approach, checkers)
+            line = job.lines.line(job.start, anchor, axis, inserted, -job.approach)
         except PlanError as straight:
             # Along its own axis the needle cannot come out (the arm's reach, a collision): turn it about
             # the port first, under the RCM, to an axis it can leave along, as an insertion would enter.
-            line, axis, motion = self._turn_for_retraction(start, constraint, checkers, inserted, approach, seed,
-                                                           deadline, straight)
-            anchor = constraint.point
+            line, axis, motion = self._turn_for_retraction(job, inserted, straight)
+            anchor = job.constraint.point
             phases.append(("rcm_motion", motion.trajectory, motion.search))
-        phases.append(("retraction", self._time_line(line, anchor, axis, checkers), None))
-        if goal is not None:
-            phases.append(("departure", *self._free_motion(line[-1], goal, checkers, free_planner, seed, started,
-                                                           deadline, "the goal")))
+        phases.append(("retraction", self._time_line(job, line, anchor, axis), None))
+        if job.goal is not None:
+            phases.append(("departure", *self._free_motion(job, line[-1], job.goal, "the goal")))
         return phases, axis
 
-    def _turn_for_retraction(self, start, constraint, checkers, depth, approach, seed, deadline, straight):
+    def _turn_for_retraction(self, job: _Job, depth: float, straight: PlanError):
         """The first insertion axis (normal, then tilted rings) with a configuration at the needle's
         depth from which the needle comes out along it, and an RCM motion from the start to it."""
-        rng = np.random.default_rng(seed if seed else None)
+        constraint = job.constraint
+        rng = np.random.default_rng(job.seed if job.seed else None)
         for axis in insertion_axes(constraint):
-            if time.perf_counter() > deadline:
+            if time.perf_counter() > job.deadline:
                 break
-            ik = solve_tip_ik(checkers["through_port"], constraint.point + depth * axis, [start], rng,
+            ik = solve_tip_ik(job.checkers["through_port"], constraint.point + depth * axis, [job.start], rng,
                               random_restarts=APPROACH_RESTARTS)
             if ik.q is None:
                 continue
             try:
-                line = self._line(ik.q, constraint.point, axis, depth, -approach, checkers)
+                line = job.lines.line(ik.q, constraint.point, axis, depth, -job.approach)
             except PlanError:
                 continue
-            motion = self.planner.plan(PlanRequest(start=start, goal=ik.q, constraint=constraint, seed=seed,
-                                                   time_limit=max(1e-3, deadline - time.perf_counter())))
+            motion = self.planner.plan(PlanRequest(start=job.start, goal=ik.q, constraint=constraint, seed=job.seed,
+                                                   time_limit=job.remaining()))
             if motion.success:
                 return line, axis, motion
         raise PlanError(ErrorCode.NO_SOLUTION, f"the needle cannot come out along its axis ({straight}), nor "
                         f"along an axis within rcm.max_tilt of the inward normal it could turn to under the RCM")
 
-    def _pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
-        """An IK seed for the approach pose connected to the start: the tool pose moved in steps from
-        the start's to the target's (tip on a straight line, axis turned about one fixed direction),
-        each solved from the last. Random restarts land in far-off postures (flipped wrists)."""
-        data = RobotData(self.robot)
-        base, tip = data.tool(start)
-        start_axis = (tip - base) / np.linalg.norm(tip - base)
-        turn = np.cross(start_axis, axis)
-        angle = math.atan2(float(np.linalg.norm(turn)), float(start_axis @ axis))
-        turn = turn / np.linalg.norm(turn) if np.linalg.norm(turn) > 1e-12 else _unit_perpendiculars(axis)[0]
-        q = np.asarray(start, dtype=float)
-        for k in range(1, CONTINUATION_STEPS + 1):
-            fraction = k / CONTINUATION_STEPS
-            a = angle * fraction   # Rodrigues: start_axis turned by a about `turn`
-            direction = (start_axis * math.cos(a) + np.cross(turn, start_axis) * math.sin(a) +
-                         turn * float(turn @ start_axis) * (1.0 - math.cos(a)))
-            target = tip + fraction * (tip_target - tip)
-            q, residual = track_tip(data, q, target, target - 0.3 * direction, tolerance=1e-6,
-                                    iterations=LINE_ITERATIONS, damping=1e-6)
-            if residual > 1e-6:
-                return None
-        return q
-
-    def _start_outside_message(self, report: CheckReport, checkers, start) -> str:
-        if checkers["through_port"].check(start).ok:
+    def _start_outside_message(self, report: CheckReport, job: _Job) -> str:
+        if job.checkers["through_port"].check(job.start).ok:
             return ("the needle is already through the port at the start: plan under the RCM with "
                     "/rcm_planner/plan, or retract first (retract: true)")
         body, shaft = self.planner.patient, self.robot.shaft.name
@@ -314,72 +247,26 @@ class InsertionPlanner:
                     f"no approach from there ({report.message()})")
         return f"start (needle outside the body before the approach) violates {report.message()}"
 
-    def _line(self, q, anchor, axis, s_from, s_to, checkers) -> np.ndarray:
-        """Configurations with the tip at anchor + s * axis for s from s_from to s_to, every
-        insertion_step m, the axis through `anchor`; each solved from the last and checked."""
-        robot, step = self.robot, self.settings.insertion_step
-        data = RobotData(robot)
-        count = max(1, math.ceil(abs(s_to - s_from) / step))
-        line_checker = self._line_checker(anchor, axis, checkers)
-        path = [np.asarray(q, dtype=float)]
-        for k in range(1, count + 1):
-            s = s_from + (s_to - s_from) * k / count
-            q = self._solve_on_line(data, path[-1], anchor + s * axis, anchor, s)
-            report = line_checker.check(q)
-            if not report.ok:
-                raise PlanError(ErrorCode.NO_SOLUTION, f"at tip depth {s * 1e3:+.1f} mm past the port: "
-                                f"{report.message()}")
-            edge = line_checker.check_edge(path[-1], q)
-            if not edge.ok:
-                raise PlanError(ErrorCode.NO_SOLUTION, f"between tip depths "
-                                f"{(s - (s_to - s_from) / count) * 1e3:+.1f} mm and {s * 1e3:+.1f} mm past the "
-                                f"port: {edge.reason}: {edge.failure.message() if edge.failure else ''}")
-            path.append(q)
-        return np.array(path)
-
-    def _solve_on_line(self, data, q, target, anchor, s) -> np.ndarray:
-        robot = self.robot
-        q, residual = track_tip(data, q, target, anchor, tolerance=LINE_TOLERANCE, iterations=LINE_ITERATIONS)
-        if residual <= LINE_TOLERANCE:
-            return q
-        at_limit = [name for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper)
-                    if value <= low or value >= high]
-        why = f": {', '.join(at_limit)} at {'its limit' if len(at_limit) == 1 else 'their limits'}" if at_limit else ""
-        raise PlanError(ErrorCode.NO_SOLUTION, f"at tip depth {s * 1e3:+.1f} mm past the port no configuration "
-                        f"keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}")
-
-    def _line_checker(self, anchor, axis, checkers) -> _LineChecker:
-        data = RobotData(self.robot)
-        # Past the port by half a step: at the port itself the tip sits on the body's surface, where the
-        # port checks have no margin left to certify an edge with.
-        threshold = 0.5 * self.settings.insertion_step
-
-        def inside(q) -> bool:
-            return float((data.tool(q)[1] - anchor) @ axis) > threshold
-
-        return _LineChecker(checkers["on_axis"], checkers["through_port"], inside)
-
-    def _time_line(self, line, anchor, axis, checkers) -> TimedTrajectory:
-        space = ConstrainedSpace(self._line_checker(anchor, axis, checkers), projection=False)
+    def _time_line(self, job: _Job, line, anchor, axis) -> TimedTrajectory:
+        space = ConstrainedSpace(job.lines.checker(anchor, axis), projection=False)
         try:
             return self.planner.time_path(space, line, tip_speed=self.settings.insertion_speed,
                                           tip_acceleration=self.settings.insertion_acceleration)
         except TimeParameterizationError as error:
             raise PlanError(ErrorCode.NO_SOLUTION, f"timing the straight needle motion failed: {error}") from error
 
-    def _free_motion(self, start, goal, checkers, name, seed, started, deadline, what):
+    def _free_motion(self, job: _Job, start, goal, what):
         """Collision-free joint-space motion with the needle outside the body (no RCM): the trajectory
         and its search (None when already there)."""
         if np.linalg.norm(goal - start) <= 1e-9:
             return TimedTrajectory(np.array([0.0]), start[None].copy(), np.zeros((1, start.size))), None
-        planner = self.planner
-        settings = {**planner.planner_settings(name), "projection": False}
-        space = ConstrainedSpace(checkers["outside"], projection=False)
+        planner, name = self.planner, job.free_planner
+        settings = self.settings.planners[name]
         task = PlanningTask(start=start, goal=goal, goal_tolerance=planner.problem.goal_tolerance,
-                            max_iterations=int(settings.get("max_iterations", 300)),
-                            time_limit=max(1e-3, deadline - started), seed=seed)
-        trajectory, search, _ = planner.search_and_time(name, space, task, settings, started,
-                                                        what=f"free space to {what}")
+                            max_iterations=settings.max_iterations, until_solved=True,
+                            time_limit=max(1e-3, job.deadline - job.started), step=settings.max_step, seed=job.seed)
+        trajectory, search, _ = planner.search_and_time(name, ConstrainedSpace(job.checkers["outside"], False), task,
+                                                        job.started, what=f"free space to {what}")
         return trajectory, search
 
     # -- result --------------------------------------------------------------------------------
@@ -424,27 +311,3 @@ class InsertionPlanner:
             return next((i for i in range(low, high) if past_port(i)), high), len(positions)
         low, high = ranges["retraction"]
         return 0, next((i for i in range(high - 1, low - 1, -1) if past_port(i)), low - 1) + 1
-
-
-def body_entry_violation(on_axis: ValidityChecker, q, data: RobotData | None = None) -> str:
-    """Why configuration q is not "outside the body, or inside it through the port only", or "".
-
-    For measured motions (the simulator's joint states): every check but the needle's relation to
-    the patient body (on_axis), then that relation by geometry: where the needle's axis enters the
-    body must lie within the RCM tolerance of the port, and once the tip is past the port the axis
-    must pass within the tolerance of it. `data`: scratch data to reuse over many configurations."""
-    report = on_axis.check(q)
-    if not report.ok:
-        return report.message()
-    constraint, body = on_axis.constraint, on_axis.patient
-    base, tip = (data or on_axis.robot.create_data()).tool(np.asarray(q, dtype=float))
-    if body is not None and (entry := body.entry(base, tip)) is not None:
-        off = float(np.linalg.norm(entry - constraint.point))
-        if off > constraint.tolerance:
-            return (f"the needle enters the body {off * 1e3:.2f} mm from the port (tolerance "
-                    f"{constraint.tolerance * 1e3:g} mm)")
-    geometry = tool_geometry(base, tip, constraint.point)
-    if geometry.foot < 1.0 and (body is None or body.depth_value(tip) < 1.0) and \
-            geometry.rcm_distance > constraint.tolerance:
-        return f"the tip is past the port with an RCM error of {geometry.rcm_distance * 1e3:.2f} mm"
-    return ""

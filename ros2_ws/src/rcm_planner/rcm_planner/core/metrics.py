@@ -1,5 +1,6 @@
-"""The one place every user-visible figure of a plan is computed (service response, CLI, demo,
-benchmark all call `path_metrics`)."""
+"""The one place every user-visible figure of a plan or of a measured motion is computed (service
+response, CLI, demo, benchmark all call `path_metrics`; the demo and bag inspection judge measured
+configurations with `body_entry_violation`)."""
 from __future__ import annotations
 
 import math
@@ -71,3 +72,28 @@ def path_metrics(robot_data: RobotData, path, goal, point, *, planning_time: flo
                        max_rcm_error=max_rcm_error(robot_data, path[first:last], point) if last > first
                        else math.nan, waypoints=len(path),
                        time_to_first_solution=time_to_first_solution)
+
+
+def body_entry_violation(on_axis, q, data: RobotData | None = None) -> str:
+    """Why configuration q is not "outside the body, or inside it through the port only", or "".
+    on_axis: a ValidityChecker with the needle on_axis (every check but the needle / body relation).
+
+    For measured motions (the simulator's joint states): every check but the needle's relation to
+    the patient body (on_axis), then that relation by geometry: where the needle's axis enters the
+    body must lie within the RCM tolerance of the port, and once the tip is past the port the axis
+    must pass within the tolerance of it. `data`: scratch data to reuse over many configurations."""
+    report = on_axis.check(q)
+    if not report.ok:
+        return report.message()
+    constraint, body = on_axis.constraint, on_axis.patient
+    base, tip = (data or on_axis.robot.create_data()).tool(np.asarray(q, dtype=float))
+    if body is not None and (entry := body.entry(base, tip)) is not None:
+        off = float(np.linalg.norm(entry - constraint.point))
+        if off > constraint.tolerance:
+            return (f"the needle enters the body {off * 1e3:.2f} mm from the port (tolerance "
+                    f"{constraint.tolerance * 1e3:g} mm)")
+    geometry = tool_geometry(base, tip, constraint.point)
+    if geometry.foot < 1.0 and (body is None or body.depth_value(tip) < 1.0) and \
+            geometry.rcm_distance > constraint.tolerance:
+        return f"the tip is past the port with an RCM error of {geometry.rcm_distance * 1e3:.2f} mm"
+    return ""

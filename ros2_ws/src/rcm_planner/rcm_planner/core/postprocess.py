@@ -18,7 +18,7 @@ import toppra.algorithm
 import toppra.constraint
 
 from .metrics import path_length
-from .planners import ConstrainedSpace
+from .space import ConstrainedSpace
 
 logging.getLogger("toppra").setLevel(logging.WARNING)
 SPLINE_REFINEMENTS = 2

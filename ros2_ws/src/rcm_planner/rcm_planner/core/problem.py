@@ -3,7 +3,7 @@ description's problem files (iiwa_needle_description.problems: problems/*.yaml).
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from iiwa_needle_description import ProblemError, available_problems, load_problem_file, problem_path
@@ -26,7 +26,6 @@ class Problem:
     goal_raw: np.ndarray | None = None
     goal_tolerance: float = 0.005        # rad, joint-space L2
     max_iterations: int = 300
-    planner_settings: dict = field(default_factory=dict)
     obstacles: tuple[Obstacle, ...] = ()
     home: np.ndarray | None = None       # rad: a pose with the needle outside the body (insertions)
 
@@ -42,5 +41,5 @@ def load_problem(name_or_path: str | os.PathLike) -> Problem:
         raise ProblemError(f"{raw.path}: {error}") from None
     return Problem(name=raw.name, constraint=constraint, checks=checks, start=raw.start.q, goal=raw.goal.q,
                    start_raw=raw.start.raw, goal_raw=raw.goal.raw, goal_tolerance=raw.goal_tolerance,
-                   max_iterations=raw.max_iterations, planner_settings=dict(raw.planner_settings),
+                   max_iterations=raw.max_iterations,
                    obstacles=tuple(Obstacle(shape) for shape in raw.shapes), home=raw.home)

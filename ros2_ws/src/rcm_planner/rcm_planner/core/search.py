@@ -1,7 +1,8 @@
 """Sampling-based planners over the iiwa's joint space under the RCM constraint.
 
-Split as in OMPL: `ConstrainedSpace` (joint box, sampling, steering, optional projection onto the RCM
-manifold), `ValidityChecker` (checks.py), `PlanningTask` (start, goal, limits) and the planners:
+Split as in OMPL: the space (space.py: joint box, sampling, steering, projection onto the RCM
+manifold), the validity checker (checks.py), the task (start, goal, limits) and the planners, each
+with its typed settings (defaults: config/planner_node.yaml) and a SearchStatus:
 
   rrt, rrt_star, informed_rrt_star   the seed report's algorithms and parameters, with the seed
                                      code's faults fixed (every new node and its whole edge checked,
@@ -12,75 +13,55 @@ manifold), `ValidityChecker` (checks.py), `PlanningTask` (start, goal, limits) a
 """
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
-from .checks import ValidityChecker
-from .projection import project_to_rcm
-from .robot import RobotData
+from .space import ConstrainedSpace
 
 
-class ConstrainedSpace:
-    """The joint box of the robot and, when `projection` is on, the RCM manifold inside it."""
+class SearchStatus(Enum):
+    SOLVED = "solved"
+    ITERATIONS = "max_iterations"
+    TIME_LIMIT = "time_limit"
 
-    def __init__(self, checker: ValidityChecker, projection: bool):
-        self.checker = checker
-        self.robot = checker.robot
-        self.projection = projection
-        self.point = checker.constraint.point
-        self.data = RobotData(self.robot)
-        # Projection is converged well below any tolerance, so that straight edges between
-        # projected nodes stay within a small fraction of it.
-        self.projection_tolerance = 1e-7
 
-    def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.robot.lower, self.robot.upper)
+@dataclass(frozen=True)
+class ConnectSettings:
+    """rrt_connect: iterations, the projected step [rad], whether nodes lie on the manifold."""
+    max_iterations: int
+    max_step: float
+    projection: bool
 
-    def project(self, q: np.ndarray) -> np.ndarray | None:
-        result = project_to_rcm(self.data, q, self.point, tolerance=self.projection_tolerance,
-                                max_iterations=12)
-        return result.q if result.converged else None
 
-    def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray | None:
-        """A step of at most `step` rad from q_from towards q_to, then onto the manifold if projecting."""
-        delta = q_to - q_from
-        distance = float(np.linalg.norm(delta))
-        q = q_to.copy() if distance <= step else q_from + delta * (step / distance)
-        return self.project(q) if self.projection else q
+@dataclass(frozen=True)
+class SeedSettings(ConnectSettings):
+    """The seed's RRT: goal bias, and a step of extend_fraction of the distance, capped at max_step."""
+    goal_bias: float
+    extend_fraction: float
 
-    def walk(self, q_from: np.ndarray, q_to: np.ndarray, step: float):
-        """Yield configurations stepping from q_from towards q_to (projected when projecting), each
-        joined to the previous one by a checked edge, until q_to is reached, progress stops, or a
-        step or edge fails. The last yielded configuration is q_to itself when it arrives."""
-        q, distance = q_from, float(np.linalg.norm(q_to - q_from))
-        while distance > 1e-9:
-            if distance <= step and self.checker.check_edge(q, q_to).ok:
-                # The last step goes straight to q_to, also when q_to lies off the manifold (a raw
-                # start or goal), where projected steps would never arrive.
-                yield q_to.copy()
-                return
-            q_new = self.steer(q, q_to, step)
-            if q_new is None:
-                return
-            new_distance = float(np.linalg.norm(q_to - q_new))
-            if new_distance >= distance or not self.checker.check_edge(q, q_new).ok:
-                return
-            q, distance = q_new, new_distance
-            yield q
+
+@dataclass(frozen=True)
+class SeedStarSettings(SeedSettings):
+    """The seed's RRT*: choose-parent and rewiring within neighbourhood_radius [rad]."""
+    neighbourhood_radius: float
 
 
 @dataclass(frozen=True)
 class PlanningTask:
     start: np.ndarray
     goal: np.ndarray
-    goal_tolerance: float = 0.005   # rad
-    max_iterations: int = 300
-    time_limit: float = 10.0        # s
-    step_size: float = 0.0          # rad, 0 = planner default
+    goal_tolerance: float           # rad, joint-space L2
+    max_iterations: int
+    time_limit: float               # s
+    step: float                     # rad
     seed: int = 0                   # 0 = nondeterministic
+    # Past max_iterations without a path: go on until the first solution or the time limit.
+    until_solved: bool = False
 
 
 @dataclass
@@ -89,8 +70,9 @@ class SearchResult:
     iterations: int
     nodes: int
     best_distance: float             # rad, closest any tree node came to the goal (to the other tree)
-    time_to_first_solution: float = math.nan
-    stopped_by: str = ""             # "solved", "iterations" or "time_limit"
+    status: SearchStatus
+    time_to_first_solution: float = math.nan   # s
+    first_solution_iteration: int = 0
 
     @property
     def solved(self) -> bool:
@@ -153,15 +135,15 @@ class Tree:
 class Planner:
     """Common loop bookkeeping: random generator, iteration and time limits."""
     name = ""
-    default_step = 0.01
+    Settings = ConnectSettings
 
-    def __init__(self, space: ConstrainedSpace, task: PlanningTask, settings: dict | None = None):
+    def __init__(self, space: ConstrainedSpace, task: PlanningTask, settings):
         self.space = space
         self.checker = space.checker
         self.task = task
-        self.settings = dict(settings or {})
+        self.settings = settings
         self.rng = np.random.default_rng(task.seed if task.seed != 0 else None)
-        self.step = task.step_size or float(self.settings.get("max_step", self.default_step))
+        self.step = task.step
         self._deadline = math.inf
 
     def solve(self) -> SearchResult:
@@ -175,6 +157,11 @@ class Planner:
     def _elapsed(self) -> float:
         return time.perf_counter() - self._started
 
+    def _go_on(self, iteration: int, solved: bool) -> bool:
+        """Whether iteration `iteration` runs: within max_iterations, or past it (until_solved)
+        until the first solution."""
+        return iteration <= self.task.max_iterations or (self.task.until_solved and not solved)
+
     def _edge_ok(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         return self.checker.check_edge(q0, q1).ok
 
@@ -186,14 +173,11 @@ class SeedRRT(Planner):
     """The seed's RRT: goal-biased uniform samples, a fractional step capped at max_step, stop at the
     first node within goal_tolerance of the goal."""
     name = "rrt"
-
-    def __init__(self, space, task, settings=None):
-        super().__init__(space, task, settings)
-        self.goal_bias = float(self.settings.get("goal_bias", 0.7))
-        self.extend_fraction = float(self.settings.get("extend_fraction", 0.05))
+    Settings = SeedSettings
 
     def _sample(self) -> np.ndarray:
-        return self.task.goal.copy() if self.rng.random() < self.goal_bias else self.space.sample_uniform(self.rng)
+        return self.task.goal.copy() if self.rng.random() < self.settings.goal_bias else \
+            self.space.sample_uniform(self.rng)
 
     def _extend(self, tree: Tree, q_rand: np.ndarray) -> tuple[int, np.ndarray] | None:
         """Nearest node and the new configuration towards q_rand, its edge checked; None if invalid."""
@@ -202,7 +186,7 @@ class SeedRRT(Planner):
         distance = float(np.linalg.norm(q_rand - q_near))
         if distance == 0.0:
             return None
-        q_new = self.space.steer(q_near, q_rand, min(self.extend_fraction * distance, self.step))
+        q_new = self.space.steer(q_near, q_rand, min(self.settings.extend_fraction * distance, self.step))
         if q_new is None or not self._edge_ok(q_near, q_new):
             return None
         return near, q_new
@@ -210,11 +194,12 @@ class SeedRRT(Planner):
     def _solve(self) -> SearchResult:
         task = self.task
         tree = Tree(task.start)
-        best = float(np.linalg.norm(task.start - task.goal))
-        iteration = 0
-        for iteration in range(1, task.max_iterations + 1):
+        best, iteration = float(np.linalg.norm(task.start - task.goal)), 0
+        for iteration in itertools.count(1):
+            if not self._go_on(iteration, False):
+                return SearchResult(None, iteration - 1, tree.size, best, SearchStatus.ITERATIONS)
             if self._out_of_time():
-                return SearchResult(None, iteration - 1, tree.size, best, stopped_by="time_limit")
+                return SearchResult(None, iteration - 1, tree.size, best, SearchStatus.TIME_LIMIT)
             extension = self._extend(tree, self._sample())
             if extension is None:
                 continue
@@ -223,19 +208,16 @@ class SeedRRT(Planner):
             distance = float(np.linalg.norm(q_new - task.goal))
             best = min(best, distance)
             if distance <= task.goal_tolerance:
-                return SearchResult(tree.path_to(index), iteration, tree.size, distance,
-                                    self._elapsed(), "solved")
-        return SearchResult(None, iteration, tree.size, best, stopped_by="iterations")
+                return SearchResult(tree.path_to(index), iteration, tree.size, distance, SearchStatus.SOLVED,
+                                    self._elapsed(), iteration)
 
 
 class SeedRRTStar(SeedRRT):
-    """The seed's RRT*: runs every iteration; choose-parent and rewiring within the neighbourhood
-    radius of the new node; returns the cheapest path into the goal region."""
+    """The seed's RRT*: runs max_iterations (and on to the first solution, until_solved);
+    choose-parent and rewiring within the neighbourhood radius of the new node; returns the
+    cheapest path into the goal region."""
     name = "rrt_star"
-
-    def __init__(self, space, task, settings=None):
-        super().__init__(space, task, settings)
-        self.radius = float(self.settings.get("neighbourhood_radius", 0.03))
+    Settings = SeedStarSettings
 
     def _goal_node(self, tree: Tree) -> int | None:
         distances = tree.distances(self.task.goal)
@@ -247,49 +229,52 @@ class SeedRRTStar(SeedRRT):
     def _informed_sample(self, tree: Tree, goal_node: int) -> np.ndarray:
         return self._sample()
 
+    def _insert(self, tree: Tree, near: int, q_new: np.ndarray) -> int:
+        """Add q_new under its cheapest neighbour, then rewire the neighbours through it."""
+        parent, cost = near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near]))
+        neighbours = tree.near(q_new, self.settings.neighbourhood_radius)
+        for candidate in neighbours:
+            if self._out_of_time():   # a dense neighbourhood costs many edge checks: keep the limit
+                break
+            candidate_cost = tree.cost[candidate] + float(np.linalg.norm(q_new - tree.q[candidate]))
+            if candidate_cost < cost and self._edge_ok(tree.q[candidate], q_new):
+                parent, cost = int(candidate), candidate_cost
+        index = tree.add(q_new, parent, cost)
+        for neighbour in neighbours:
+            if neighbour == parent or self._out_of_time():
+                continue
+            through_new = cost + float(np.linalg.norm(tree.q[neighbour] - q_new))
+            if through_new < tree.cost[neighbour] and self._edge_ok(q_new, tree.q[neighbour]):
+                tree.reparent(int(neighbour), index, through_new)
+        return index
+
     def _solve(self) -> SearchResult:
         task = self.task
         tree = Tree(task.start)
         best = float(np.linalg.norm(task.start - task.goal))
-        first_solution, goal_node, iteration = math.nan, None, 0
-        stopped_by = "iterations"
-        for iteration in range(1, task.max_iterations + 1):
+        first_time, first_iteration, goal_node = math.nan, 0, None
+        status, iteration = SearchStatus.ITERATIONS, 0
+        while self._go_on(iteration + 1, goal_node is not None):
             if self._out_of_time():
-                iteration -= 1
-                stopped_by = "time_limit"
+                status = SearchStatus.TIME_LIMIT
                 break
+            iteration += 1
             q_rand = self._sample() if goal_node is None else self._informed_sample(tree, goal_node)
             extension = self._extend(tree, q_rand)
             if extension is None:
                 continue
-            near, q_new = extension
-            parent, cost = near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near]))
-            neighbours = tree.near(q_new, self.radius)
-            for candidate in neighbours:
-                if self._out_of_time():   # a dense neighbourhood costs many edge checks: keep the limit
-                    break
-                candidate_cost = tree.cost[candidate] + float(np.linalg.norm(q_new - tree.q[candidate]))
-                if candidate_cost < cost and self._edge_ok(tree.q[candidate], q_new):
-                    parent, cost = int(candidate), candidate_cost
-            index = tree.add(q_new, parent, cost)
-            for neighbour in neighbours:   # rewire around the new node
-                if neighbour == parent:
-                    continue
-                if self._out_of_time():
-                    break
-                through_new = cost + float(np.linalg.norm(tree.q[neighbour] - q_new))
-                if through_new < tree.cost[neighbour] and self._edge_ok(q_new, tree.q[neighbour]):
-                    tree.reparent(int(neighbour), index, through_new)
-            best = min(best, float(np.linalg.norm(q_new - task.goal)))
+            index = self._insert(tree, *extension)
+            best = min(best, float(np.linalg.norm(tree.q[index] - task.goal)))
             if best <= task.goal_tolerance:
                 goal_node = self._goal_node(tree)
-                if math.isnan(first_solution):
-                    first_solution = self._elapsed()
+                if not first_iteration:
+                    first_time, first_iteration = self._elapsed(), iteration
         goal_node = self._goal_node(tree)
         if goal_node is None:
-            return SearchResult(None, iteration, tree.size, best, stopped_by=stopped_by)
+            return SearchResult(None, iteration, tree.size, best, status)
         return SearchResult(tree.path_to(goal_node), iteration, tree.size,
-                            float(np.linalg.norm(tree.q[goal_node] - task.goal)), first_solution, "solved")
+                            float(np.linalg.norm(tree.q[goal_node] - task.goal)), SearchStatus.SOLVED,
+                            first_time, first_iteration)
 
 
 class SeedInformedRRTStar(SeedRRTStar):
@@ -297,7 +282,7 @@ class SeedInformedRRTStar(SeedRRTStar):
     start and the goal and transverse diameter c (Gammell et al.), where a shorter path must lie."""
     name = "informed_rrt_star"
 
-    def __init__(self, space, task, settings=None):
+    def __init__(self, space, task, settings):
         super().__init__(space, task, settings)
         start, goal = task.start, task.goal
         self._centre = (start + goal) / 2
@@ -310,7 +295,7 @@ class SeedInformedRRTStar(SeedRRTStar):
         self._rotation = u @ np.diag(middle) @ vt
 
     def _informed_sample(self, tree: Tree, goal_node: int) -> np.ndarray:
-        if self.rng.random() < self.goal_bias:   # the goal bias stays on, as in the uniform phase
+        if self.rng.random() < self.settings.goal_bias:   # the goal bias stays on, as in the uniform phase
             return self.task.goal.copy()
         c_best = tree.cost[goal_node] + float(np.linalg.norm(tree.q[goal_node] - self.task.goal))
         if c_best <= self._c_min:
@@ -331,7 +316,6 @@ class RRTConnect(Planner):
     """Bidirectional RRT whose trees grow by projected steps on the RCM manifold (CBiRRT): every node
     lies on the manifold, every edge is checked densely."""
     name = "rrt_connect"
-    default_step = 0.15
 
     def _connect(self, tree: Tree, target: np.ndarray) -> tuple[int, bool]:
         """Grow `tree` from its nearest node towards `target` by projected steps until it arrives,
@@ -344,37 +328,70 @@ class RRTConnect(Planner):
     def _solve(self) -> SearchResult:
         task = self.task
         start_tree, goal_tree = Tree(task.start), Tree(task.goal)
-        best = float(np.linalg.norm(task.start - task.goal))
         # Try the direct connection first: on a smooth manifold it often succeeds.
         index, arrived = self._connect(start_tree, task.goal)
         if arrived:
             return SearchResult(start_tree.path_to(index), 0, start_tree.size + goal_tree.size, 0.0,
-                                self._elapsed(), "solved")
-        trees = [start_tree, goal_tree]
-        iteration = 0
-        for iteration in range(1, task.max_iterations + 1):
+                                SearchStatus.SOLVED, self._elapsed(), 0)
+        trees, best, iteration = [start_tree, goal_tree], float(np.linalg.norm(task.start - task.goal)), 0
+        while self._go_on(iteration + 1, False):
             if self._out_of_time():
-                return SearchResult(None, iteration - 1, start_tree.size + goal_tree.size, best,
-                                    stopped_by="time_limit")
-            grow, other = trees
-            q_rand = self.space.sample_uniform(self.rng)
-            if self.space.projection:
-                q_rand = self.space.project(q_rand)
-                if q_rand is None:
-                    trees.reverse()
-                    continue
-            size_before = grow.size
-            index, _ = self._connect(grow, q_rand)
-            if grow.size > size_before:   # the tree grew: try to join the other tree to its new end
-                other_index, arrived = self._connect(other, grow.q[index])
-                best = min(best, float(np.linalg.norm(other.q[other_index] - grow.q[index])))
-                if arrived:
-                    start_index, goal_index = (index, other_index) if grow is start_tree else (other_index, index)
-                    path = np.vstack([start_tree.path_to(start_index), goal_tree.path_to(goal_index)[::-1][1:]])
+                return SearchResult(None, iteration, start_tree.size + goal_tree.size, best,
+                                    SearchStatus.TIME_LIMIT)
+            iteration += 1
+            joined = self._grow(trees[0], trees[1], trees[0] is start_tree)
+            if joined is not None:
+                distance, path = joined
+                best = min(best, distance)
+                if path is not None:
                     return SearchResult(path, iteration, start_tree.size + goal_tree.size, 0.0,
-                                        self._elapsed(), "solved")
+                                        SearchStatus.SOLVED, self._elapsed(), iteration)
             trees.reverse()
-        return SearchResult(None, iteration, start_tree.size + goal_tree.size, best, stopped_by="iterations")
+        return SearchResult(None, iteration, start_tree.size + goal_tree.size, best, SearchStatus.ITERATIONS)
+
+    def _grow(self, grow: Tree, other: Tree, grow_is_start: bool):
+        """One iteration: grow towards a (projected) sample, then join the other tree to the new end.
+        None if the tree did not grow; else (gap left, the path start -> goal if they joined)."""
+        q_rand = self.space.sample_uniform(self.rng)
+        if self.space.projection:
+            q_rand = self.space.project(q_rand)
+            if q_rand is None:
+                return None
+        size_before = grow.size
+        index, _ = self._connect(grow, q_rand)
+        if grow.size == size_before:
+            return None
+        other_index, arrived = self._connect(other, grow.q[index])
+        gap = float(np.linalg.norm(other.q[other_index] - grow.q[index]))
+        if not arrived:
+            return gap, None
+        start_part, goal_part = ((grow, index), (other, other_index)) if grow_is_start else \
+            ((other, other_index), (grow, index))
+        return gap, np.vstack([start_part[0].path_to(start_part[1]), goal_part[0].path_to(goal_part[1])[::-1][1:]])
 
 
-PLANNERS = {cls.name: cls for cls in (SeedRRT, SeedRRTStar, SeedInformedRRTStar, RRTConnect)}
+PLANNER_CLASSES = {cls.name: cls for cls in (SeedRRT, SeedRRTStar, SeedInformedRRTStar, RRTConnect)}
+PLANNER_NAMES = tuple(sorted(PLANNER_CLASSES))
+
+
+def parse_settings(name: str, values: dict):
+    """A planner's settings from config values (raises ValueError naming a missing or unknown key)."""
+    settings_type = PLANNER_CLASSES[name].Settings
+    fields = settings_type.__dataclass_fields__
+    unknown, missing = set(values) - set(fields), set(fields) - set(values)
+    if unknown or missing:
+        raise ValueError(f"planners.{name}: " + "; ".join(filter(None, [
+            unknown and f"unknown {sorted(unknown)} (known: {', '.join(fields)})",
+            missing and f"missing {sorted(missing)}"])))
+    settings = settings_type(**values)
+    for key in fields:
+        value, low = getattr(settings, key), 0.0 if key == "goal_bias" else None
+        if key == "projection":
+            if not isinstance(value, bool):
+                raise ValueError(f"planners.{name}.projection must be true or false, got {value!r}")
+        elif not (isinstance(value, (int, float)) and math.isfinite(value) and
+                  (value >= low if low is not None else value > 0)):
+            raise ValueError(f"planners.{name}.{key} must be a positive number, got {value!r}")
+    if hasattr(settings, "goal_bias") and not (settings.goal_bias < 1.0 and settings.extend_fraction <= 1.0):
+        raise ValueError(f"planners.{name}: goal_bias must be below 1 and extend_fraction at most 1")
+    return settings
