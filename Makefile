@@ -15,9 +15,8 @@ demo: setup
 test: setup
 	$(ENV) && python -m pytest tests -q -ra
 
-# OMPL (requirements/bench.txt) is only needed for the side-by-side benchmark: installed here.
 bench: setup
-	$(ENV) && python -m pip install --disable-pip-version-check --no-input -q -r requirements/bench.txt && rcm bench
+	$(ENV) && rcm bench
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log

@@ -1,6 +1,5 @@
 """`rcm bench`: outputs exist and are well-formed (never its times), and the pieces that make its
 comparison fair: the OMPL constraint is our residual, the scaling obstacles leave the path free."""
-import importlib.util
 import json
 import subprocess
 import sys
@@ -8,10 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from rcm_planner import bench, bench_plots
-from rcm_planner.core import RobotData, RobotModel, load_problem, rcm_residual, rcm_residual_jacobian
+from rcm_planner.bench import plots, runner, scenes
+from rcm_planner.core import (RobotData, RobotModel, ValidityChecker, load_problem, rcm_residual,
+                              rcm_residual_jacobian)
 
-HAVE_OMPL = importlib.util.find_spec("ompl") is not None
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +19,9 @@ def robot():
 
 
 def test_quick_run_writes_every_output(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "rcm_planner.cli", "bench", "--quick", "--out", str(tmp_path)],
+    # OMPL's side costs minutes even --quick: test_one_ompl_trial_runs_on_our_problem runs it.
+    done = subprocess.run([sys.executable, "-m", "rcm_planner.cli", "bench", "--quick", "--no-ompl", "--out",
+                           str(tmp_path)],
                           capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     report = json.loads((tmp_path / "bench.json").read_text())
@@ -30,7 +31,7 @@ def test_quick_run_writes_every_output(tmp_path):
     assert set(report["scenes"]) == {"seed_report", "seed_strict"}
     for scene in report["scenes"].values():
         ours = scene["ours"]
-        assert set(ours["trials"]) == set(bench.OURS)
+        assert set(ours["trials"]) == set(runner.OURS)
         for name, trials in ours["trials"].items():
             assert [t["seed"] for t in trials] == [1, 2, 3]
             assert 0.0 <= ours["summaries"][name]["success_rate"] <= 1.0
@@ -39,18 +40,7 @@ def test_quick_run_writes_every_output(tmp_path):
                     for key in ("search_time", "planning_time", "nodes", "path_length", "raw_path_length",
                                 "raw_distance_to_goal", "max_rcm_error", "raw_max_rcm_error"):
                         assert np.isfinite(t[key]) and t[key] >= 0.0, (name, key)
-        if HAVE_OMPL:
-            assert len(scene["ompl"]) == 16
-            for entry in scene["ompl"].values():
-                assert "skipped" in entry or len(entry["trials"]) == 3
-    if HAVE_OMPL:
-        # seed_report's raw start and goal lie off the manifold: no constrained space can run there
-        skipped = {e["parameters"]["space_key"] for e in report["scenes"]["seed_report"]["ompl"].values()
-                   if "skipped" in e}
-        assert skipped == {"PJ", "AT", "TB"}
-        assert report["scaling"]["ompl"]
-    else:
-        assert "ompl" in report["ompl_skipped"]
+    assert report["ompl_skipped"] == "--no-ompl"
 
     scaling = report["scaling"]
     assert [row["value"] for row in scaling["tolerance_mm"]] == [10, 1]
@@ -63,27 +53,26 @@ def test_quick_run_writes_every_output(tmp_path):
         assert heading in table
     assert "| rrt_connect |" in table
     for stem in ("seed_report", "seed_strict"):
-        for key, *_ in bench_plots.METRICS:
+        for key, *_ in plots.METRICS:
             png = tmp_path / f"{stem}_{key}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
     assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_scaling_spheres_are_near_the_path_but_off_it(robot):
-    problem = load_problem(bench.SCALING_SCENE)
-    spheres = bench.place_spheres(robot, problem, 4)
+    problem = load_problem(scenes.SCALING_SCENE)
+    spheres = scenes.place_spheres(robot, problem, 4)
     assert len(spheres) == 4
-    path = bench.reference_path(robot, problem)
-    checker = bench.ValidityChecker(robot, problem.constraint, problem.checks, tuple(spheres))
+    path = scenes.reference_path(robot, problem)
+    checker = ValidityChecker(robot, problem.constraint, problem.checks, tuple(spheres))
     clearances = [checker.check(q).get("obstacles").value for q in path]
     assert min(clearances) >= 0.015
     assert min(clearances) < 0.1   # near: the spheres constrain something
     assert all(checker.check_edge(a, b).ok for a, b in zip(path[:-1], path[1:]))
 
 
-@pytest.mark.skipif(not HAVE_OMPL, reason="ompl not installed (requirements/bench.txt)")
 def test_ompl_constraint_is_our_residual(robot):
-    from rcm_planner import bench_ompl
+    from rcm_planner.bench import ompl as bench_ompl
     problem = load_problem("seed_report")
     point = problem.constraint.point
     constraint = bench_ompl.RcmManifold(robot, point, 1e-7)
@@ -95,3 +84,18 @@ def test_ompl_constraint_is_our_residual(robot):
     assert constraint.project(projected)   # OMPL's Newton projection with our Jacobian converges
     assert np.linalg.norm(rcm_residual(data, projected, point)) <= 1e-7
     assert rcm_residual_jacobian(data, projected, point)[1].shape == (2, 7)
+
+
+def test_one_ompl_trial_runs_on_our_problem():
+    """OMPL (a pinned dependency) solves seed_strict with our constraint and checker, measured by our
+    metrics; seed_report's raw ends are off the manifold, where no constrained space can start."""
+    from rcm_planner.bench import ompl as bench_ompl
+    planner = runner.make_planner("seed_strict", RobotModel())
+    checker, p = runner.problem_checker(planner), planner.problem
+    config = next(c for c in bench_ompl.CONFIGS if c.name == "ompl_AT_RRTConnect")
+    trial, = bench_ompl.run_trials(checker, config, p.start, p.goal, p.goal_tolerance, [1], 5.0, 5.0)
+    assert trial["success"] and trial["raw_max_rcm_error"] <= p.constraint.tolerance, trial
+    report = runner.make_planner("seed_report", RobotModel())
+    reasons = {c.space: bench_ompl.skip_reason(runner.problem_checker(report), c, report.problem.start,
+                                                report.problem.goal) for c in bench_ompl.CONFIGS}
+    assert all(reasons[space] for space in ("PJ", "AT", "TB")) and not reasons["RV"]

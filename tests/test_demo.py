@@ -35,3 +35,32 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     counts = BagReader(out / "bag").counts
     assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1
+
+
+def _passing_report():
+    from rcm_planner.demo import DEMO_PLANNERS, DemoReport
+    problem = load_problem("seed_patient")
+    rows = [{"planner": name, "max_executed_rcm_error": 0.004} for name in DEMO_PLANNERS]
+    runs = [{"run": name, "max_executed_rcm_error_inserted": 0.001, "outside_or_through_port": True,
+             "first_violation": ""} for name in ("insertion", "retraction")]
+    return DemoReport(problem, rows, runs)
+
+
+def test_the_demo_rule_fails_each_way_it_should():
+    import math
+    assert _passing_report().failures() == []
+    cases = {
+        "over": lambda r: r.rows[1].update(max_executed_rcm_error=0.0101),
+        "nan": lambda r: r.runs[0].update(max_executed_rcm_error_inserted=math.nan),
+        "entered": lambda r: r.runs[1].update(outside_or_through_port=False, first_violation="enters 12 mm off"),
+        "missing row": lambda r: r.rows.pop(2),
+        "missing run": lambda r: r.runs.pop(),
+        "stopped": lambda r: setattr(r, "failure", "rrt: NO_SOLUTION"),
+    }
+    expected = {"over": "rrt_star", "nan": "insertion", "entered": "enters 12 mm off",
+                "missing row": "informed_rrt_star", "missing run": "retraction", "stopped": "NO_SOLUTION"}
+    for name, change in cases.items():
+        report = _passing_report()
+        change(report)
+        reasons = report.failures()
+        assert reasons and expected[name] in "; ".join(reasons), (name, reasons)

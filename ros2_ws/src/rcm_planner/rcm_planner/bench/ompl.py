@@ -7,7 +7,7 @@ steering on the manifold, motion validation and search. Every path OMPL returns 
 by our metrics and certified edge check, exactly as ours are.
 
 Importing this module fails with ImportError when the optional `ompl` package is missing (see
-requirements/bench.txt); the benchmark then skips the OMPL part.
+requirements/python.txt); the benchmark then skips the OMPL part.
 """
 from __future__ import annotations
 
@@ -22,9 +22,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from .core import RobotData, ValidityChecker, path_metrics, rcm_residual, rcm_residual_jacobian
-from .core.metrics import path_length
-from .core.space import ConstrainedSpace
+from ..core import RobotData, ValidityChecker, path_metrics, rcm_residual, rcm_residual_jacobian
+from ..core.metrics import path_length
+from ..core.space import ConstrainedSpace
 
 VERSION = metadata.version("ompl")
 
