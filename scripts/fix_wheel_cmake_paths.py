@@ -8,6 +8,7 @@ Only these two include paths are rewritten; running it again is a no-op.
 
 Usage: <venv>/bin/python scripts/fix_wheel_cmake_paths.py
 """
+
 import pathlib
 import re
 import sys
@@ -17,7 +18,10 @@ import numpy
 
 BUILD_PREFIX = r"/opt/python/cp3\d+-cp3\d+"
 REWRITES = [
-    (re.compile(BUILD_PREFIX + r"/lib/python3\.\d+/site-packages/numpy/_core/include"), numpy.get_include()),
+    (
+        re.compile(BUILD_PREFIX + r"/lib/python3\.\d+/site-packages/numpy/_core/include"),
+        numpy.get_include(),
+    ),
     (re.compile(BUILD_PREFIX + r"/include/python3\.\d+"), sysconfig.get_paths()["include"]),
 ]
 
@@ -29,7 +33,7 @@ def main() -> int:
         text = path.read_text()
         new = text
         for pattern, real in REWRITES:
-            new = pattern.sub(lambda _: real, new)  # lambda: no escape processing
+            new = pattern.sub(lambda _, real=real: real, new)  # lambda: no escape processing
         if new != text:
             path.write_text(new)
             changed += 1

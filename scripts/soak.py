@@ -6,8 +6,8 @@ time_limit honouring; the node's resident memory, threads and file descriptors b
     python scripts/soak.py                  # 1000 requests (mixed planners), 4 concurrent clients
     python scripts/soak.py --requests 100 --json out/soak.json
 
-Starts its own planner_node (in a DDS domain of its own unless ROS_DOMAIN_ID is set) and stops it at
-the end. Prints a summary; exits 1 when a check fails:
+Starts its own planner_node (in a DDS domain of its own unless ROS_DOMAIN_ID is set) and stops it
+at the end. Prints a summary; exits 1 when a check fails:
   * every request is answered (a failure code is an answer; a timeout or a dead node is not)
   * resident memory grows by less than --max-rss-growth MB (default 20) over the measured requests
   * the thread (/proc/<pid>/task) and file-descriptor (/proc/<pid>/fd) counts do not grow
@@ -17,6 +17,7 @@ the end. Prints a summary; exits 1 when a check fails:
 Requests are cheap on purpose (rrt_connect mostly, the seed planners with few iterations): this
 measures the node, not the planners.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,10 +43,11 @@ from rcm_planner.client import RcmPlannerClient  # noqa: E402
 from rcm_planner.core import load_problem  # noqa: E402
 
 STRICT = load_problem("seed_strict")
-# Threads the node may gain over the measured requests: its MultiThreadedExecutor (6 threads) starts
-# pool workers lazily, so one or two can appear late; a leak grows with the number of requests.
+# Threads the node may gain over the measured requests: its MultiThreadedExecutor (6 threads)
+# starts pool workers lazily, so one or two can appear late; a leak grows with the number of
+# requests.
 THREAD_SLACK = 2
-FD_SLACK = 2         # file descriptors (DDS may open a socket late)
+FD_SLACK = 2  # file descriptors (DDS may open a socket late)
 REQUEST_TIMEOUT = 60.0
 # s a time-limited request's answer may take beyond 1.1 x its limit: DDS, the response message.
 ROUND_TRIP_SLACK = 0.3
@@ -55,7 +57,11 @@ def sample(pid: int) -> dict:
     """The process's resident memory [kB], thread count and open file descriptors, from /proc."""
     status = Path(f"/proc/{pid}/status").read_text()
     rss = next(int(line.split()[1]) for line in status.splitlines() if line.startswith("VmRSS:"))
-    return {"rss_kb": rss, "threads": len(os.listdir(f"/proc/{pid}/task")), "fds": len(os.listdir(f"/proc/{pid}/fd"))}
+    return {
+        "rss_kb": rss,
+        "threads": len(os.listdir(f"/proc/{pid}/task")),
+        "fds": len(os.listdir(f"/proc/{pid}/fd")),
+    }
 
 
 def make_request(i: int) -> PlanPath.Request:
@@ -80,7 +86,9 @@ class _Context:
     def __init__(self, name: str):
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f"{name}_{os.getpid()}_{time.monotonic_ns()}", context=self.context)
+        self.node = rclpy.create_node(
+            f"{name}_{os.getpid()}_{time.monotonic_ns()}", context=self.context
+        )
         self.client = RcmPlannerClient(node=self.node)
 
     def close(self) -> None:
@@ -104,25 +112,34 @@ def run_requests(client: RcmPlannerClient, indices, alive=lambda: True) -> dict:
         codes[response.error_code] += 1
         longest = max(longest, response.metrics.planning_time)
         if response.error_code not in (PlanPath.Response.SUCCESS, PlanPath.Response.NO_SOLUTION):
-            failures.append(f"request {i} ({make_request(i).planner}): code {response.error_code}: {response.message}")
+            failures.append(
+                f"request {i} ({make_request(i).planner}): code "
+                f"{response.error_code}: {response.message}"
+            )
         if make_request(i).planner == "rrt_connect" and not response.success:
             failures.append(f"request {i}: rrt_connect failed: {response.message}")
     return {"codes": dict(codes), "failures": failures, "longest_planning_time": longest}
 
 
 def run_concurrent(clients: int, per_client: int) -> dict:
-    """`clients` callers, each with its own context, all sending at once; every one must be answered."""
+    """`clients` callers, each with its own context, all sending at once; every one must be
+    answered."""
     contexts = [_Context(f"soak_client_{k}") for k in range(clients)]
     results: list[dict | None] = [None] * clients
     barrier = threading.Barrier(clients)
     try:
         for ctx in contexts:
             if not ctx.client.wait_for_server(timeout=30):
-                return {"failures": ["a concurrent client did not see the plan service"], "answered": 0}
+                return {
+                    "failures": ["a concurrent client did not see the plan service"],
+                    "answered": 0,
+                }
 
         def caller(k: int) -> None:
             barrier.wait(timeout=30)
-            results[k] = run_requests(contexts[k].client, range(1000 + 100 * k, 1000 + 100 * k + per_client))
+            results[k] = run_requests(
+                contexts[k].client, range(1000 + 100 * k, 1000 + 100 * k + per_client)
+            )
 
         threads = [threading.Thread(target=caller, args=(k,)) for k in range(clients)]
         started = time.monotonic()
@@ -147,8 +164,14 @@ def check_time_limit(client: RcmPlannerClient, limit: float) -> dict:
     must answer by then, whatever the outcome (a path, or NO_SOLUTION on a busy machine). Judged by
     the round trip a client sees, and by the node's own planning_time."""
     allowed = 1.1 * limit + ROUND_TRIP_SLACK
-    request = PlanPath.Request(planner="rrt_star", start=STRICT.start.tolist(), goal=STRICT.goal.tolist(),
-                               max_iterations=10 ** 6, time_limit=limit, seed=3)
+    request = PlanPath.Request(
+        planner="rrt_star",
+        start=STRICT.start.tolist(),
+        goal=STRICT.goal.tolist(),
+        max_iterations=10**6,
+        time_limit=limit,
+        seed=3,
+    )
     sent = time.monotonic()
     response = client.call(request, timeout=limit + REQUEST_TIMEOUT)
     round_trip = time.monotonic() - sent
@@ -157,17 +180,39 @@ def check_time_limit(client: RcmPlannerClient, limit: float) -> dict:
     if response.error_code not in (PlanPath.Response.SUCCESS, PlanPath.Response.NO_SOLUTION):
         failures.append(f"time_limit request: code {response.error_code}: {response.message}")
     if round_trip > allowed:
-        failures.append(f"time_limit {limit} s: answered after {round_trip:.3f} s > {allowed:.3f} s")
+        failures.append(
+            f"time_limit {limit} s: answered after {round_trip:.3f} s > {allowed:.3f} s"
+        )
     if not 0.0 < planning_time <= round_trip:
-        failures.append(f"time_limit request: planning_time {planning_time:.3f} s is not within the round "
-                        f"trip ({round_trip:.3f} s): {response.message}")
-    return {"failures": failures, "time_limit": limit, "planning_time": planning_time, "allowed": allowed,
-            "round_trip": round_trip, "code": response.error_code, "message": response.message}
+        failures.append(
+            f"time_limit request: planning_time {planning_time:.3f} s is not within "
+            "the round "
+            f"trip ({round_trip:.3f} s): {response.message}"
+        )
+    return {
+        "failures": failures,
+        "time_limit": limit,
+        "planning_time": planning_time,
+        "allowed": allowed,
+        "round_trip": round_trip,
+        "code": response.error_code,
+        "message": response.message,
+    }
 
 
-def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4, per_client: int = 5,
-         warmup: int = 20, time_limit: float = 0.5, max_rss_growth_mb: float = 20.0,
-         alive=lambda: True, progress=None) -> dict:
+def soak(
+    pid: int,
+    client: RcmPlannerClient,
+    requests: int,
+    *,
+    clients: int = 4,
+    per_client: int = 5,
+    warmup: int = 20,
+    time_limit: float = 0.5,
+    max_rss_growth_mb: float = 20.0,
+    alive=lambda: True,
+    progress=None,
+) -> dict:
     """Warm-up (sequential, concurrent, time_limit), then `requests` measured sequential requests.
     Returns the report; report["failures"] is empty when every check passed."""
     report: dict = {"requests": requests, "failures": []}
@@ -185,7 +230,9 @@ def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4,
     codes, longest, peak_rss = Counter(), 0.0, before["rss_kb"]
     chunk = max(1, requests // 10)
     for first in range(0, requests, chunk):
-        part = run_requests(client, range(10_000 + first, 10_000 + min(first + chunk, requests)), alive)
+        part = run_requests(
+            client, range(10_000 + first, 10_000 + min(first + chunk, requests)), alive
+        )
         codes.update(part["codes"])
         longest = max(longest, part["longest_planning_time"])
         report["failures"] += part["failures"]
@@ -197,8 +244,15 @@ def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4,
             progress(min(first + chunk, requests), now)
     elapsed = time.monotonic() - started
     after = sample(pid) if alive() else None
-    report.update(before=before, after=after, peak_rss_kb=peak_rss, codes={int(k): v for k, v in codes.items()},
-                  answered=sum(codes.values()), elapsed=elapsed, longest_planning_time=longest)
+    report.update(
+        before=before,
+        after=after,
+        peak_rss_kb=peak_rss,
+        codes={int(k): v for k, v in codes.items()},
+        answered=sum(codes.values()),
+        elapsed=elapsed,
+        longest_planning_time=longest,
+    )
     if after is None:
         report["failures"].append("planner_node is not running after the requests")
         return report
@@ -207,7 +261,9 @@ def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4,
     growth_mb = (after["rss_kb"] - before["rss_kb"]) / 1024
     report["rss_growth_mb"] = growth_mb
     if growth_mb >= max_rss_growth_mb:
-        report["failures"].append(f"resident memory grew by {growth_mb:.1f} MB (limit {max_rss_growth_mb:g} MB)")
+        report["failures"].append(
+            f"resident memory grew by {growth_mb:.1f} MB (limit {max_rss_growth_mb:g} MB)"
+        )
     if after["threads"] > before["threads"] + THREAD_SLACK:
         report["failures"].append(f"threads {before['threads']} -> {after['threads']}")
     if after["fds"] > before["fds"] + FD_SLACK:
@@ -219,38 +275,55 @@ def soak(pid: int, client: RcmPlannerClient, requests: int, *, clients: int = 4,
 
 
 def summary(report: dict) -> str:
-    names = {getattr(PlanPath.Response, n): n for n in dir(PlanPath.Response) if n.isupper() and
-             isinstance(getattr(PlanPath.Response, n), int)}
+    names = {
+        getattr(PlanPath.Response, n): n
+        for n in dir(PlanPath.Response)
+        if n.isupper() and isinstance(getattr(PlanPath.Response, n), int)
+    }
     before, after = report["before"], report.get("after") or {}
     lines = [
-        f"requests      {report['answered']} of {report['requests']} answered in {report['elapsed']:.1f} s "
+        f"requests      {report['answered']} of {report['requests']} answered in "
+        f"{report['elapsed']:.1f} s "
         f"({', '.join(f'{names.get(c, c)} {n}' for c, n in sorted(report['codes'].items()))})",
         f"memory (RSS)  {before['rss_kb'] / 1024:.1f} -> {after.get('rss_kb', 0) / 1024:.1f} MB "
-        f"(growth {report.get('rss_growth_mb', float('nan')):+.2f} MB, peak {report['peak_rss_kb'] / 1024:.1f} MB)",
+        f"(growth {report.get('rss_growth_mb', float('nan')):+.2f} MB, peak "
+        f"{report['peak_rss_kb'] / 1024:.1f} MB)",
         f"threads       {before['threads']} -> {after.get('threads')}",
         f"fds           {before['fds']} -> {after.get('fds')}",
         f"concurrent    {report['concurrent']['answered']} answered "
         f"({report['concurrent'].get('elapsed', float('nan')):.1f} s)",
         f"time_limit    {report['time_limit']['time_limit']:g} s -> answered in "
-        f"{report['time_limit']['round_trip']:.3f} s (allowed {report['time_limit']['allowed']:.3f} s)",
+        f"{report['time_limit']['round_trip']:.3f} s (allowed "
+        f"{report['time_limit']['allowed']:.3f} s)",
     ]
     lines += [f"FAILED        {f}" for f in report["failures"][:20]]
-    lines.append("PASS" if not report["failures"] else f"FAIL ({len(report['failures'])} failures)")
+    lines.append(
+        "PASS" if not report["failures"] else f"FAIL ({len(report['failures'])} failures)"
+    )
     return "\n".join(lines)
 
 
 def _planner_executable() -> Path:
     from rcm_planner.bringup import executable
+
     return executable("rcm_planner", "planner_node")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--requests", type=int, default=1000, help="measured sequential requests (default 1000)")
+    parser.add_argument(
+        "--requests", type=int, default=1000, help="measured sequential requests (default 1000)"
+    )
     parser.add_argument("--clients", type=int, default=4, help="concurrent clients (default 4)")
-    parser.add_argument("--per-client", type=int, default=5, help="requests per concurrent client (default 5)")
-    parser.add_argument("--warmup", type=int, default=20, help="requests before the measurement (default 20)")
-    parser.add_argument("--time-limit", type=float, default=0.5, help="time_limit of the unfinishable request [s]")
+    parser.add_argument(
+        "--per-client", type=int, default=5, help="requests per concurrent client (default 5)"
+    )
+    parser.add_argument(
+        "--warmup", type=int, default=20, help="requests before the measurement (default 20)"
+    )
+    parser.add_argument(
+        "--time-limit", type=float, default=0.5, help="time_limit of the unfinishable request [s]"
+    )
     parser.add_argument("--max-rss-growth", type=float, default=20.0, help="MB (default 20)")
     parser.add_argument("--json", type=Path, help="also write the report here")
     args = parser.parse_args(argv)
@@ -260,8 +333,13 @@ def main(argv=None) -> int:
     log = Path(tempfile.mkdtemp(prefix="rcm_soak_")) / "planner_node.log"
     print(f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}; planner_node log: {log}", flush=True)
     with log.open("w") as output:
-        process = subprocess.Popen([str(_planner_executable())], stdout=output, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True)
+        process = subprocess.Popen(
+            [str(_planner_executable())],
+            stdout=output,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
     ctx = None
     try:
         ctx = _Context("soak")
@@ -270,11 +348,23 @@ def main(argv=None) -> int:
             if process.poll() is not None or time.monotonic() > deadline:
                 print(f"planner_node did not start:\n{log.read_text()}", file=sys.stderr)
                 return 1
-        report = soak(process.pid, ctx.client, args.requests, clients=args.clients, per_client=args.per_client,
-                      warmup=args.warmup, time_limit=args.time_limit, max_rss_growth_mb=args.max_rss_growth,
-                      alive=lambda: process.poll() is None,
-                      progress=lambda n, s: print(f"  {n:5d} requests: RSS {s['rss_kb'] / 1024:.1f} MB, "
-                                                  f"{s['threads']} threads, {s['fds']} fds", flush=True))
+        report = soak(
+            process.pid,
+            ctx.client,
+            args.requests,
+            clients=args.clients,
+            per_client=args.per_client,
+            warmup=args.warmup,
+            time_limit=args.time_limit,
+            max_rss_growth_mb=args.max_rss_growth,
+            alive=lambda: process.poll() is None,
+            progress=lambda n, s: print(
+                f"  {n:5d} requests: RSS "
+                f"{s['rss_kb'] / 1024:.1f} MB, "
+                f"{s['threads']} threads, {s['fds']} fds",
+                flush=True,
+            ),
+        )
         print(summary(report))
         if args.json:
             args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,5 @@
 """Test set-up: DDS isolated to this machine and this run; every started process is cleaned up."""
+
 import os
 import signal
 import subprocess
@@ -7,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-# Before anything imports rclpy: a domain of our own, discovery on localhost only, so parallel runs and
-# other ROS users on the network never see our nodes.
+# Before anything imports rclpy: a domain of our own, discovery on localhost only, so parallel runs
+# and other ROS users on the network never see our nodes.
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("RCM_TEST_DOMAIN_ID", str(100 + os.getpid() % 100))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
@@ -24,9 +25,15 @@ class Processes:
 
     def start(self, name: str, command: list[str], **kwargs) -> subprocess.Popen:
         log = self.log_dir / f"{name}.log"
-        with log.open("w") as output:   # the child keeps its own copy of the descriptor
-            process = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT,
-                                       stdin=subprocess.DEVNULL, start_new_session=True, **kwargs)
+        with log.open("w") as output:  # the child keeps its own copy of the descriptor
+            process = subprocess.Popen(
+                command,
+                stdout=output,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+                **kwargs,
+            )
         self.running.append((process, log))
         return process
 
@@ -38,7 +45,8 @@ class Processes:
             for process, _ in self.running:
                 assert process.poll() is None, self.log(process)
             assert time.monotonic() < deadline, "plan service did not appear:\n" + "\n".join(
-                self.log(process) for process, _ in self.running)
+                self.log(process) for process, _ in self.running
+            )
 
     def log(self, process: subprocess.Popen) -> str:
         return next(log for p, log in self.running if p is process).read_text()
@@ -70,6 +78,7 @@ def ros_node():
     """An rclpy context and node for the test process itself, shut down afterwards."""
     import rclpy
     from rclpy.context import Context
+
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node(f"test_{os.getpid()}_{time.monotonic_ns()}", context=context)

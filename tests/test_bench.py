@@ -1,5 +1,6 @@
 """`rcm bench`: outputs exist and are well-formed (never its times), and the pieces that make its
 comparison fair: the OMPL constraint is our residual, the scaling obstacles leave the path free."""
+
 import json
 import subprocess
 import sys
@@ -8,9 +9,14 @@ import numpy as np
 import pytest
 
 from rcm_planner.bench import plots, runner, scenes
-from rcm_planner.core import (RobotData, RobotModel, ValidityChecker, load_problem, rcm_residual,
-                              rcm_residual_jacobian)
-
+from rcm_planner.core import (
+    RobotData,
+    RobotModel,
+    ValidityChecker,
+    load_problem,
+    rcm_residual,
+    rcm_residual_jacobian,
+)
 
 
 @pytest.fixture(scope="module")
@@ -20,9 +26,22 @@ def robot():
 
 def test_quick_run_writes_every_output(tmp_path):
     # OMPL's side costs minutes even --quick: test_one_ompl_trial_runs_on_our_problem runs it.
-    done = subprocess.run([sys.executable, "-m", "rcm_planner.cli", "bench", "--quick", "--no-ompl", "--out",
-                           str(tmp_path)],
-                          capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rcm_planner.cli",
+            "bench",
+            "--quick",
+            "--no-ompl",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        stdin=subprocess.DEVNULL,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     report = json.loads((tmp_path / "bench.json").read_text())
 
@@ -37,8 +56,16 @@ def test_quick_run_writes_every_output(tmp_path):
             assert 0.0 <= ours["summaries"][name]["success_rate"] <= 1.0
             for t in trials:
                 if t["success"]:
-                    for key in ("search_time", "planning_time", "nodes", "path_length", "raw_path_length",
-                                "raw_distance_to_goal", "max_rcm_error", "raw_max_rcm_error"):
+                    for key in (
+                        "search_time",
+                        "planning_time",
+                        "nodes",
+                        "path_length",
+                        "raw_path_length",
+                        "raw_distance_to_goal",
+                        "max_rcm_error",
+                        "raw_max_rcm_error",
+                    ):
                         assert np.isfinite(t[key]) and t[key] >= 0.0, (name, key)
     assert report["ompl_skipped"] == "--no-ompl"
 
@@ -46,7 +73,9 @@ def test_quick_run_writes_every_output(tmp_path):
     assert [row["value"] for row in scaling["tolerance_mm"]] == [10, 1]
     assert [row["value"] for row in scaling["obstacles"]] == [0, 8]
     assert len(load_problem(scaling["obstacles"][-1]["scene"]).obstacles) == 8
-    assert load_problem(scaling["tolerance_mm"][-1]["scene"]).constraint.tolerance == pytest.approx(0.001)
+    assert load_problem(
+        scaling["tolerance_mm"][-1]["scene"]
+    ).constraint.tolerance == pytest.approx(0.001)
 
     table = (tmp_path / "README_table.md").read_text()
     for heading in ("## seed_report", "## seed_strict", "## Scaling"):
@@ -67,35 +96,46 @@ def test_scaling_spheres_are_near_the_path_but_off_it(robot):
     checker = ValidityChecker(robot, problem.constraint, problem.checks, tuple(spheres))
     clearances = [checker.check(q).get("obstacles").value for q in path]
     assert min(clearances) >= 0.015
-    assert min(clearances) < 0.1   # near: the spheres constrain something
+    assert min(clearances) < 0.1  # near: the spheres constrain something
     assert all(checker.check_edge(a, b).ok for a, b in zip(path[:-1], path[1:]))
 
 
 def test_ompl_constraint_is_our_residual(robot):
     from rcm_planner.bench import ompl as bench_ompl
+
     problem = load_problem("seed_report")
     point = problem.constraint.point
     constraint = bench_ompl.RcmManifold(robot, point, 1e-7)
     assert (constraint.getAmbientDimension(), constraint.getCoDimension()) == (7, 2)
     data = RobotData(robot)
     q = problem.start
-    assert constraint.distance(q) == pytest.approx(np.linalg.norm(rcm_residual(data, q, point)), abs=1e-12)
+    assert constraint.distance(q) == pytest.approx(
+        np.linalg.norm(rcm_residual(data, q, point)), abs=1e-12
+    )
     projected = q.copy()
-    assert constraint.project(projected)   # OMPL's Newton projection with our Jacobian converges
+    assert constraint.project(projected)  # OMPL's Newton projection with our Jacobian converges
     assert np.linalg.norm(rcm_residual(data, projected, point)) <= 1e-7
     assert rcm_residual_jacobian(data, projected, point)[1].shape == (2, 7)
 
 
 def test_one_ompl_trial_runs_on_our_problem():
-    """OMPL (a pinned dependency) solves seed_strict with our constraint and checker, measured by our
-    metrics; seed_report's raw ends are off the manifold, where no constrained space can start."""
+    """OMPL (a pinned dependency) solves seed_strict with our constraint and checker, measured by
+    our metrics; seed_report's raw ends are off the manifold, where no constrained space can
+    start."""
     from rcm_planner.bench import ompl as bench_ompl
+
     planner = runner.make_planner("seed_strict", RobotModel())
     checker, p = runner.problem_checker(planner), planner.problem
     config = next(c for c in bench_ompl.CONFIGS if c.name == "ompl_AT_RRTConnect")
-    trial, = bench_ompl.run_trials(checker, config, p.start, p.goal, p.goal_tolerance, [1], 5.0, 5.0)
+    (trial,) = bench_ompl.run_trials(
+        checker, config, p.start, p.goal, p.goal_tolerance, [1], 5.0, 5.0
+    )
     assert trial["success"] and trial["raw_max_rcm_error"] <= p.constraint.tolerance, trial
     report = runner.make_planner("seed_report", RobotModel())
-    reasons = {c.space: bench_ompl.skip_reason(runner.problem_checker(report), c, report.problem.start,
-                                                report.problem.goal) for c in bench_ompl.CONFIGS}
+    reasons = {
+        c.space: bench_ompl.skip_reason(
+            runner.problem_checker(report), c, report.problem.start, report.problem.goal
+        )
+        for c in bench_ompl.CONFIGS
+    }
     assert all(reasons[space] for space in ("PJ", "AT", "TB")) and not reasons["RV"]

@@ -1,4 +1,5 @@
 """`rcm bringup`: starts the nodes with prefixed logs, stops all on SIGINT or when one dies."""
+
 import os
 import queue
 import signal
@@ -17,7 +18,9 @@ class Output:
     def __init__(self, process):
         self.lines: queue.Queue = queue.Queue()
         self.seen: list[str] = []
-        threading.Thread(target=lambda: [self.lines.put(line) for line in process.stdout], daemon=True).start()
+        threading.Thread(
+            target=lambda: [self.lines.put(line) for line in process.stdout], daemon=True
+        ).start()
 
     def wait_for(self, text, timeout):
         """The first line, seen before or arriving within `timeout` s, that contains `text`."""
@@ -38,9 +41,14 @@ class Output:
 
 @pytest.fixture
 def bringup():
-    process = subprocess.Popen([str(executable("rcm_planner", "rcm")), "bringup", "--no-recorder"],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                               stdin=subprocess.DEVNULL, start_new_session=True)
+    process = subprocess.Popen(
+        [str(executable("rcm_planner", "rcm")), "bringup", "--no-recorder"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     yield process, Output(process)
     if process.poll() is None:
         os.killpg(process.pid, signal.SIGKILL)
@@ -60,8 +68,9 @@ def test_sigint_stops_every_node(bringup):
 def test_a_dying_node_stops_the_others_and_is_named(bringup):
     process, output = bringup
     output.wait_for("simulating", 30)
-    children = subprocess.run(["pgrep", "-P", str(process.pid), "-f", "sim_node"], capture_output=True,
-                              text=True).stdout.split()
+    children = subprocess.run(
+        ["pgrep", "-P", str(process.pid), "-f", "sim_node"], capture_output=True, text=True
+    ).stdout.split()
     assert len(children) == 1, f"expected one sim_node child of the bring-up, found {children}"
     os.kill(int(children[0]), signal.SIGKILL)
     assert process.wait(30) == 1

@@ -1,12 +1,25 @@
 """The core checks: RCM, orientation, tilt, safety radius, joint limits, collisions, edges."""
+
 import math
 
 import numpy as np
 import pytest
 
-from rcm_planner.core import (CheckSettings, ConstraintError, Obstacle, ObstacleError, ProblemError,
-                              RcmConstraint, RobotModel, ValidityChecker, available_problems,
-                              load_problem, project_to_rcm, rcm_residual, tool_geometry)
+from rcm_planner.core import (
+    CheckSettings,
+    ConstraintError,
+    Obstacle,
+    ObstacleError,
+    ProblemError,
+    RcmConstraint,
+    RobotModel,
+    ValidityChecker,
+    available_problems,
+    load_problem,
+    project_to_rcm,
+    rcm_residual,
+    tool_geometry,
+)
 
 FOLDED_ARM = np.array([0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.0])  # the needle folds back into link 1
 
@@ -34,14 +47,19 @@ def checker(robot, strict):
 def test_both_seed_problems_load(strict, report_problem):
     assert {"seed_report", "seed_strict"} <= set(available_problems())
     assert strict.checks.edges == "dense" and report_problem.checks.edges == "nodes_only"
-    assert report_problem.constraint.tolerance == 0.02 and not report_problem.constraint.has_orientation
+    assert (
+        report_problem.constraint.tolerance == 0.02
+        and not report_problem.constraint.has_orientation
+    )
     np.testing.assert_allclose(np.linalg.norm(strict.constraint.outward_normal), 1.0)
 
 
 def test_seed_start_and_goal_are_off_the_rcm_by_the_reported_amounts(robot, strict):
     data = robot.create_data()
-    distances = [tool_geometry(*data.tool(q), strict.constraint.point).rcm_distance
-                 for q in (strict.start_raw, strict.goal_raw)]
+    distances = [
+        tool_geometry(*data.tool(q), strict.constraint.point).rcm_distance
+        for q in (strict.start_raw, strict.goal_raw)
+    ]
     assert distances[0] == pytest.approx(0.0108, abs=5e-5)
     assert distances[1] == pytest.approx(0.0079, abs=1e-4)
 
@@ -56,7 +74,9 @@ def test_projected_seed_configurations_lie_on_the_rcm(robot, strict, checker):
         assert checker.check(stored).ok, checker.check(stored).message()
 
 
-def test_raw_seed_start_fails_strict_rcm_but_passes_the_seeds_own_radius(robot, strict, report_problem, checker):
+def test_raw_seed_start_fails_strict_rcm_but_passes_the_seeds_own_radius(
+    robot, strict, report_problem, checker
+):
     failure = checker.check(strict.start_raw).failures
     assert [f.name for f in failure] == ["rcm"]
     assert failure[0].value == pytest.approx(0.0108, abs=5e-5) and failure[0].limit == 0.01
@@ -66,26 +86,40 @@ def test_raw_seed_start_fails_strict_rcm_but_passes_the_seeds_own_radius(robot, 
 
 def test_residual_jacobian_matches_finite_differences(robot, strict):
     from rcm_planner.core import rcm_residual_jacobian
+
     data = robot.create_data()
     q = strict.start_raw
     _, jacobian = rcm_residual_jacobian(data, q, strict.constraint.point)
     eps = 1e-7
-    numeric = np.column_stack([(rcm_residual(data, q + eps * e, strict.constraint.point) -
-                                rcm_residual(data, q - eps * e, strict.constraint.point)) / (2 * eps)
-                               for e in np.eye(7)])
+    numeric = np.column_stack(
+        [
+            (
+                rcm_residual(data, q + eps * e, strict.constraint.point)
+                - rcm_residual(data, q - eps * e, strict.constraint.point)
+            )
+            / (2 * eps)
+            for e in np.eye(7)
+        ]
+    )
     np.testing.assert_allclose(jacobian, numeric, atol=1e-7)
 
 
 def constraint_with(strict, **changes):
     c = strict.constraint
-    values = dict(point=c.point, outward_normal=c.outward_normal, tolerance=c.tolerance,
-                  safety_radius=c.safety_radius, max_tilt=c.max_tilt)
+    values = {
+        "point": c.point,
+        "outward_normal": c.outward_normal,
+        "tolerance": c.tolerance,
+        "safety_radius": c.safety_radius,
+        "max_tilt": c.max_tilt,
+    }
     values.update(changes)
     return RcmConstraint(**values)
 
 
-def names_failing(robot, constraint, q, settings=CheckSettings()):
-    return [f.name for f in ValidityChecker(robot, constraint, settings).check(q).failures]
+def names_failing(robot, constraint, q, settings=None):
+    checker = ValidityChecker(robot, constraint, settings or CheckSettings())
+    return [f.name for f in checker.check(q).failures]
 
 
 def test_rcm_between_rejects_a_port_behind_the_tool_base(robot, strict):
@@ -98,25 +132,34 @@ def test_rcm_between_rejects_a_port_behind_the_tool_base(robot, strict):
 
 
 def test_orientation_rejects_a_tool_pointing_out_of_the_body(robot, strict):
-    flipped = constraint_with(strict, outward_normal=-strict.constraint.outward_normal, max_tilt=0.0,
-                              safety_radius=0.0)
+    flipped = constraint_with(
+        strict, outward_normal=-strict.constraint.outward_normal, max_tilt=0.0, safety_radius=0.0
+    )
     assert names_failing(robot, flipped, strict.start) == ["orientation"]
-    no_orientation = constraint_with(strict, outward_normal=[0, 0, 0], max_tilt=0.0, safety_radius=0.0)
+    no_orientation = constraint_with(
+        strict, outward_normal=[0, 0, 0], max_tilt=0.0, safety_radius=0.0
+    )
     assert names_failing(robot, no_orientation, strict.start) == []
 
 
 def test_max_tilt_accepts_and_rejects_around_the_actual_tilt(robot, strict, checker):
     tilt = checker.check(strict.start).get("max_tilt").value
     assert names_failing(robot, constraint_with(strict, max_tilt=tilt + 1e-3), strict.start) == []
-    assert names_failing(robot, constraint_with(strict, max_tilt=tilt - 1e-3), strict.start) == ["max_tilt"]
+    assert names_failing(robot, constraint_with(strict, max_tilt=tilt - 1e-3), strict.start) == [
+        "max_tilt"
+    ]
 
 
 def test_safety_radius_needs_tip_inside_and_base_outside(robot, strict, checker):
     report = checker.check(strict.start)
     tip, base = report.get("safety_tip").value, report.get("safety_base").value
     assert tip < base
-    assert names_failing(robot, constraint_with(strict, safety_radius=tip - 1e-3), strict.start) == ["safety_tip"]
-    assert names_failing(robot, constraint_with(strict, safety_radius=base + 1e-3), strict.start) == ["safety_base"]
+    assert names_failing(
+        robot, constraint_with(strict, safety_radius=tip - 1e-3), strict.start
+    ) == ["safety_tip"]
+    assert names_failing(
+        robot, constraint_with(strict, safety_radius=base + 1e-3), strict.start
+    ) == ["safety_base"]
     assert names_failing(robot, constraint_with(strict, safety_radius=0.0), strict.start) == []
 
 
@@ -140,16 +183,21 @@ def test_self_collision_catches_a_folded_arm(robot, strict):
 
 
 def test_home_pose_is_free_of_self_collision(robot, strict):
-    checker = ValidityChecker(robot, RcmConstraint(point=[0, 0, 2], tolerance=0.1), CheckSettings())
+    checker = ValidityChecker(
+        robot, RcmConstraint(point=[0, 0, 2], tolerance=0.1), CheckSettings()
+    )
     value = checker.check(np.zeros(7)).get("self_collision")
     assert value.ok and value.value > 0.01
 
 
-@pytest.mark.parametrize("spec", [
-    {"type": "sphere", "center": None, "radius": 0.05},
-    {"type": "box", "center": None, "size": [0.1, 0.1, 0.1]},
-    {"type": "capsule", "a": None, "b": None, "radius": 0.03},
-])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        {"type": "sphere", "center": None, "radius": 0.05},
+        {"type": "box", "center": None, "size": [0.1, 0.1, 0.1]},
+        {"type": "capsule", "a": None, "b": None, "radius": 0.03},
+    ],
+)
 def test_obstacles_on_the_arm_are_caught_and_far_ones_are_not(robot, strict, spec):
     data = robot.create_data()
     data.update(strict.start)
@@ -170,22 +218,33 @@ def test_obstacles_on_the_arm_are_caught_and_far_ones_are_not(robot, strict, spe
 
 
 def test_edge_check_certifies_every_configuration_on_a_valid_edge(robot, strict, checker):
-    """Walk an edge along the manifold and check it densely and independently of the edge checker."""
+    """Walk an edge along the manifold and check it densely and independently of the edge
+    checker."""
     data = robot.create_data()
     q_mid = project_to_rcm(data, 0.5 * (strict.start + strict.goal), strict.constraint.point).q
-    q_end = project_to_rcm(data, strict.start + 0.08 * (q_mid - strict.start), strict.constraint.point).q
+    q_end = project_to_rcm(
+        data, strict.start + 0.08 * (q_mid - strict.start), strict.constraint.point
+    ).q
     edge = checker.check_edge(strict.start, q_end)
     assert edge.ok, edge.failure.message() if edge.failure else edge.reason
     assert edge.samples >= 1
-    worst = max(tool_geometry(*data.tool(strict.start + s * (q_end - strict.start)),
-                              strict.constraint.point).rcm_distance for s in np.linspace(0, 1, 2001))
+    worst = max(
+        tool_geometry(
+            *data.tool(strict.start + s * (q_end - strict.start)), strict.constraint.point
+        ).rcm_distance
+        for s in np.linspace(0, 1, 2001)
+    )
     assert worst <= strict.constraint.tolerance
 
 
 def test_edge_check_rejects_the_straight_line_from_start_to_goal(robot, strict, checker):
     data = robot.create_data()
-    errors = [tool_geometry(*data.tool(strict.start + s * (strict.goal - strict.start)),
-                            strict.constraint.point).rcm_distance for s in np.linspace(0, 1, 201)]
+    errors = [
+        tool_geometry(
+            *data.tool(strict.start + s * (strict.goal - strict.start)), strict.constraint.point
+        ).rcm_distance
+        for s in np.linspace(0, 1, 201)
+    ]
     assert max(errors) > strict.constraint.tolerance  # the straight line really leaves the port
     edge = checker.check_edge(strict.start, strict.goal)
     assert not edge.ok and 0.0 < edge.fraction < 1.0
@@ -196,11 +255,17 @@ def test_edge_check_finds_a_violation_between_valid_samples(robot, strict):
     data = robot.create_data()
     rcm = constraint_with(strict, tolerance=0.011, safety_radius=0.0, max_tilt=0.0)
     dense = ValidityChecker(robot, rcm, CheckSettings(safety_radius=False))
-    nodes_only = ValidityChecker(robot, rcm, CheckSettings(safety_radius=False, edges="nodes_only"))
+    nodes_only = ValidityChecker(
+        robot, rcm, CheckSettings(safety_radius=False, edges="nodes_only")
+    )
     q_end = strict.goal.copy()
     assert dense.check(strict.start).ok and dense.check(q_end).ok
-    worst = max(tool_geometry(*data.tool(strict.start + s * (q_end - strict.start)), rcm.point).rcm_distance
-                for s in np.linspace(0, 1, 201))
+    worst = max(
+        tool_geometry(
+            *data.tool(strict.start + s * (q_end - strict.start)), rcm.point
+        ).rcm_distance
+        for s in np.linspace(0, 1, 201)
+    )
     assert worst > rcm.tolerance
     assert nodes_only.check_edge(strict.start, q_end).ok
     assert not dense.check_edge(strict.start, q_end).ok
@@ -214,16 +279,19 @@ def test_edge_check_rejects_invalid_ends(robot, strict, checker):
     assert not edge.ok and edge.failure.get("joint_limits").detail == "iiwa_joint_1"
 
 
-@pytest.mark.parametrize("bad, field", [
-    ({"tolerance": 0.0}, "rcm.tolerance"),
-    ({"tolerance": -0.01}, "rcm.tolerance"),
-    ({"tolerance": float("nan")}, "rcm.tolerance"),
-    ({"outward_normal": [0, 0, 2]}, "rcm.outward_normal"),
-    ({"point": [0, 0]}, "rcm.point"),
-    ({"point": [0, float("inf"), 0]}, "rcm.point"),
-    ({"safety_radius": -1}, "rcm.safety_radius"),
-    ({"max_tilt": 4.0}, "rcm.max_tilt"),
-])
+@pytest.mark.parametrize(
+    "bad, field",
+    [
+        ({"tolerance": 0.0}, "rcm.tolerance"),
+        ({"tolerance": -0.01}, "rcm.tolerance"),
+        ({"tolerance": float("nan")}, "rcm.tolerance"),
+        ({"outward_normal": [0, 0, 2]}, "rcm.outward_normal"),
+        ({"point": [0, 0]}, "rcm.point"),
+        ({"point": [0, float("inf"), 0]}, "rcm.point"),
+        ({"safety_radius": -1}, "rcm.safety_radius"),
+        ({"max_tilt": 4.0}, "rcm.max_tilt"),
+    ],
+)
 def test_bad_constraints_name_the_field(strict, bad, field):
     with pytest.raises(ConstraintError, match=field.replace(".", r"\.")):
         constraint_with(strict, **bad)

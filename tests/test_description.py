@@ -1,10 +1,17 @@
 """The description package: named poses, problem files (poses by name, a base problem, errors that
 name the file and field), the scene shapes' colours shared by simulator and planner."""
+
 import numpy as np
 import pytest
 
-from iiwa_needle_description import (ROLE_RGBA, DescriptionError, ProblemError, load_problem_file,
-                                     named_pose, named_poses)
+from iiwa_needle_description import (
+    ROLE_RGBA,
+    DescriptionError,
+    ProblemError,
+    load_problem_file,
+    named_pose,
+    named_poses,
+)
 from rcm_planner.core import load_problem
 
 
@@ -29,27 +36,46 @@ def test_a_base_problem_gives_every_key_the_file_does_not():
     assert patient.home is not None and strict.home is None
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("rcm: {point: [0, 0, 1]}\nstart: {pose: seed_start}\ngoal: {pose: nowhere}\n",
-     "goal: unknown pose 'nowhere'"),
-    ("rcm: {point: [0, 0, 1]}\nstart: {q: [0, 0, 0]}\ngoal: {pose: seed_goal}\n", "start.q must be 7"),
-    ("rcm: {point: [0, 0, 1]}\nstart: {pose: seed_start, q: [0, 0, 0, 0, 0, 0, 0]}\ngoal: {pose: home}\n",
-     "give one of 'pose' and 'q'"),
-    ("rcm: {point: [0, 0, 1]}\nstart: {pose: home}\ngoal: {pose: home}\nobstacle: []\n",
-     "unknown keys ['obstacle']"),
-    ("start: {pose: home}\ngoal: {pose: home}\n", "needs an 'rcm' section"),
-    ("base: no_such_problem\n", "problem 'no_such_problem' not found"),
-    ("base: SELF\n", "form a cycle"),
-], ids=["pose", "angles", "pose and q", "misspelt key", "no rcm", "no base", "cycle"])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        (
+            "rcm: {point: [0, 0, 1]}\nstart: {pose: seed_start}\ngoal: {pose: nowhere}\n",
+            "goal: unknown pose 'nowhere'",
+        ),
+        (
+            "rcm: {point: [0, 0, 1]}\nstart: {q: [0, 0, 0]}\ngoal: {pose: seed_goal}\n",
+            "start.q must be 7",
+        ),
+        (
+            "rcm: {point: [0, 0, 1]}\nstart: {pose: seed_start, q: [0, 0, 0, 0, 0, 0, 0]}\ngoal: "
+            "{pose: home}\n",
+            "give one of 'pose' and 'q'",
+        ),
+        (
+            "rcm: {point: [0, 0, 1]}\nstart: {pose: home}\ngoal: {pose: home}\nobstacle: []\n",
+            "unknown keys ['obstacle']",
+        ),
+        ("start: {pose: home}\ngoal: {pose: home}\n", "needs an 'rcm' section"),
+        ("base: no_such_problem\n", "problem 'no_such_problem' not found"),
+        ("base: SELF\n", "form a cycle"),
+    ],
+    ids=["pose", "angles", "pose and q", "misspelt key", "no rcm", "no base", "cycle"],
+)
 def test_bad_problem_files_name_the_file_and_field(tmp_path, text, expected):
     path = tmp_path / "bad.yaml"
     path.write_text(text.replace("SELF", str(path)))
-    with pytest.raises(ProblemError, match=expected.replace("(", r"\(").replace("[", r"\[")) as error:
+    with pytest.raises(
+        ProblemError, match=expected.replace("(", r"\(").replace("[", r"\[")
+    ) as error:
         load_problem_file(path)
     assert "bad.yaml" in str(error.value)
 
 
 def test_patient_and_obstacle_colours_are_defined_once():
     shapes = load_problem_file("seed_patient").shapes
-    assert {s.name: s.rgba for s in shapes} == {"table": ROLE_RGBA["obstacle"], "torso": ROLE_RGBA["patient"]}
-    assert ROLE_RGBA["patient"][3] < 1.0   # translucent: the needle inside shows
+    assert {s.name: s.rgba for s in shapes} == {
+        "table": ROLE_RGBA["obstacle"],
+        "torso": ROLE_RGBA["patient"],
+    }
+    assert ROLE_RGBA["patient"][3] < 1.0  # translucent: the needle inside shows

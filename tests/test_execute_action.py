@@ -2,12 +2,14 @@
 cancel mid-motion stops the arm smoothly on its trajectory, invalid goals end with the reason, a
 newer goal preempts, and `execute: true` never reports success unless the simulator finished it,
 also when every node was started a moment ago."""
+
 import time
 
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from test_sim_node import status_dict
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rcm_msgs.msg import TrajectoryStatus
@@ -16,12 +18,13 @@ from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, ErrorCode, RobotModel, load_problem, tool_geometry
 from rcm_planner.demo import contour_error
 from rcm_planner.execution import ExecutionCode
-from test_sim_node import status_dict
 
 STRICT = load_problem("seed_strict")
 DATA = RobotModel().create_data()
 STARTS_IN_A_ROW = 20
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def positions(states):
@@ -41,8 +44,12 @@ class World:
         self.executor = self.client._executor
         self.states, self.statuses = [], []
         ros_node.create_subscription(JointState, "/joint_states", self.states.append, 100)
-        ros_node.create_subscription(TrajectoryStatus, "/iiwa/trajectory_status",
-                                     lambda m: self.statuses.append(status_dict(m)), LATCHED)
+        ros_node.create_subscription(
+            TrajectoryStatus,
+            "/iiwa/trajectory_status",
+            lambda m: self.statuses.append(status_dict(m)),
+            LATCHED,
+        )
 
     def spin_until(self, condition, timeout, what):
         deadline = time.monotonic() + timeout
@@ -55,7 +62,10 @@ class World:
 
 @pytest.fixture
 def world(processes, ros_node):
-    processes.start("sim", [str(executable("iiwa_sim", "sim_node"))])
+    # Joint states stamped with sim time: motion derivatives exact however busy the machine is.
+    processes.start(
+        "sim", [str(executable("iiwa_sim", "sim_node")), "--ros-args", "-p", "publish_clock:=true"]
+    )
     processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
     world = World(processes, ros_node)
     processes.wait_for_plan_service(world.client, timeout=60)
@@ -74,8 +84,11 @@ def test_cancel_mid_motion_stops_smoothly_on_the_trajectory(world):
     reference = np.array([p.positions for p in trajectory.points])
     first = len(world.states)
     assert world.client.execute(trajectory, rcm_point=STRICT.constraint.point, wait=False) is None
-    world.spin_until(lambda: (fb := world.client.execution_feedback()) is not None and fb.progress > 0.3,
-                     30, "30 % progress")
+    world.spin_until(
+        lambda: (fb := world.client.execution_feedback()) is not None and fb.progress > 0.3,
+        30,
+        "30 % progress",
+    )
     feedback = world.client.execution_feedback()
     assert 0.0 <= feedback.rcm_error < STRICT.constraint.tolerance and len(feedback.positions) == 7
     assert world.client.cancel()
@@ -95,31 +108,45 @@ def test_cancel_mid_motion_stops_smoothly_on_the_trajectory(world):
     # holding the position at once would brake the ~0.5 rad/s joints within milliseconds.
     window = world.states[first:]
     stamps = np.array([s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in window])
-    accelerations = np.diff(np.array([s.velocity for s in window]), axis=0) / np.diff(stamps)[:, None]
+    accelerations = (
+        np.diff(np.array([s.velocity for s in window]), axis=0) / np.diff(stamps)[:, None]
+    )
     assert np.abs(accelerations).max() < 5.0
     assert any(s["state"] == "canceled" and s["id"] == outcome.goal_id for s in world.statuses)
 
 
-@pytest.mark.parametrize("names, expected", [
-    (list(JOINT_NAMES[:6]), "missing ['iiwa_joint_7']"),
-    (list(JOINT_NAMES), "beyond its limits"),
-], ids=["joints", "limits"])
+@pytest.mark.parametrize(
+    "names, expected",
+    [
+        (list(JOINT_NAMES[:6]), "missing ['iiwa_joint_7']"),
+        (list(JOINT_NAMES), "beyond its limits"),
+    ],
+    ids=["joints", "limits"],
+)
 def test_an_invalid_goal_ends_at_once_with_the_reason(world, names, expected):
     q = np.array(STRICT.start)
-    q[1] = 3.0   # beyond iiwa_joint_2's 120 deg
-    bad = JointTrajectory(joint_names=names, points=[JointTrajectoryPoint(positions=q[:len(names)].tolist())])
+    q[1] = 3.0  # beyond iiwa_joint_2's 120 deg
+    bad = JointTrajectory(
+        joint_names=names, points=[JointTrajectoryPoint(positions=q[: len(names)].tolist())]
+    )
     bad.points[0].time_from_start.sec = 1
     outcome = world.client.execute(bad)
-    assert outcome.code == ExecutionCode.INVALID_GOAL and expected in outcome.message, outcome.message
+    assert outcome.code == ExecutionCode.INVALID_GOAL and expected in outcome.message, (
+        outcome.message
+    )
 
 
 def test_a_newer_topic_trajectory_preempts_an_action_goal(world):
     trajectory = seed_motion(world)
     publisher = world.node.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
-    world.spin_until(lambda: publisher.get_subscription_count() > 0, 20, "the simulator's subscription")
+    world.spin_until(
+        lambda: publisher.get_subscription_count() > 0, 20, "the simulator's subscription"
+    )
     assert world.client.execute(trajectory, wait=False) is None
-    hold = JointTrajectory(joint_names=list(JOINT_NAMES),
-                           points=[JointTrajectoryPoint(positions=list(world.states[-1].position))])
+    hold = JointTrajectory(
+        joint_names=list(JOINT_NAMES),
+        points=[JointTrajectoryPoint(positions=list(world.states[-1].position))],
+    )
     hold.points[0].time_from_start.nanosec = 100_000_000
     publisher.publish(hold)
     outcome = world.client.execution_result()
@@ -131,23 +158,47 @@ def test_execute_right_after_start_up_succeeds_only_when_executed(processes, ros
     sent before the simulator's subscription was matched and reported success; nothing moved."""
     world = World(processes, ros_node)
     goal = STRICT.start.copy()
-    goal[6] += 0.3   # spins the needle about its own axis: on the RCM manifold, a short motion
+    goal[6] += 0.3  # spins the needle about its own axis: on the RCM manifold, a short motion
     for attempt in range(STARTS_IN_A_ROW):
-        for name, package, program in (("sim", "iiwa_sim", "sim_node"), ("planner", "rcm_planner", "planner_node"),
-                                       ("recorder", "rcm_planner", "recorder_node")):
-            processes.start(f"{name}_{attempt}", [str(executable(package, program)), "--ros-args", "-p",
-                                                 f"output_dir:={tmp_path / str(attempt)}"] if name == "recorder"
-                            else [str(executable(package, program))])
+        for name, package, program in (
+            ("sim", "iiwa_sim", "sim_node"),
+            ("planner", "rcm_planner", "planner_node"),
+            ("recorder", "rcm_planner", "recorder_node"),
+        ):
+            processes.start(
+                f"{name}_{attempt}",
+                [
+                    str(executable(package, program)),
+                    "--ros-args",
+                    "-p",
+                    f"output_dir:={tmp_path / str(attempt)}",
+                ]
+                if name == "recorder"
+                else [str(executable(package, program))],
+            )
         processes.wait_for_plan_service(world.client, timeout=60)
         sent = time.monotonic()
-        response = world.client.plan(start=STRICT.start, goal=goal, planner="rrt_connect", seed=1, execute=True)
-        assert response.success and response.message.endswith("executed"), f"attempt {attempt}: {response.message}"
-        # The simulator really did it: a status after the send, and joint states ending at the goal.
+        response = world.client.plan(
+            start=STRICT.start, goal=goal, planner="rrt_connect", seed=1, execute=True
+        )
+        assert response.success and response.message.endswith("executed"), (
+            f"attempt {attempt}: {response.message}"
+        )
+        # The simulator really did it: a status after the send, and joint states ending at the
+        # goal.
         final = np.array(response.trajectory.points[-1].positions)
-        world.spin_until(lambda: world.states and np.abs(positions(world.states[-1:])[0] - final).max() < 5e-4,
-                         10, "the measured joint state at the trajectory's end")
-        world.spin_until(lambda: any(s["state"] == "succeeded" for s in world.statuses), 10,
-                         f"the simulator's succeeded status (attempt {attempt})")
+        world.spin_until(
+            lambda final=final: (
+                world.states and np.abs(positions(world.states[-1:])[0] - final).max() < 5e-4
+            ),
+            10,
+            "the measured joint state at the trajectory's end",
+        )
+        world.spin_until(
+            lambda: any(s["state"] == "succeeded" for s in world.statuses),
+            10,
+            f"the simulator's succeeded status (attempt {attempt})",
+        )
         assert time.monotonic() - sent < 30
         processes.stop_all()
         processes.running.clear()

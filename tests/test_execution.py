@@ -1,4 +1,5 @@
 """Planner + simulator over DDS: a planned seed motion executed in MuJoCo keeps the RCM."""
+
 import tempfile
 import time
 from pathlib import Path
@@ -16,7 +17,9 @@ from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def spin_until(executor, condition, timeout, what):
@@ -51,20 +54,29 @@ def test_executed_seed_motion_keeps_the_rcm(system):
     # plan): their paths run up to the tolerance, and the servo's tracking error comes on top.
     for goal in (strict.goal, strict.start):
         before = len(states)
-        # Start empty: from the simulator's measured joint state, as a user's ros2 service call does.
+        # Start empty: from the simulator's measured joint state, as a user's ros2 service call
+        # does.
         response = client.plan(goal=goal, planner="rrt_connect", seed=2, execute=True, timeout=60)
-        assert response.success and response.error_code == PlanPath.Response.SUCCESS, response.message
+        assert response.success and response.error_code == PlanPath.Response.SUCCESS, (
+            response.message
+        )
         assert response.message.endswith("executed"), response.message
-        settle = time.monotonic() + 0.3   # the joint states that follow the end of the motion
-        spin_until(client._executor, lambda: time.monotonic() > settle, 5, "settling")
+        settle = time.monotonic() + 0.3  # the joint states that follow the end of the motion
+        spin_until(
+            client._executor, lambda settle=settle: time.monotonic() > settle, 5, "settling"
+        )
         measured = positions(states[before:])
         assert len(measured) > 50
         data = RobotModel().create_data()
-        executed = max(tool_geometry(*data.tool(q), strict.constraint.point).rcm_distance for q in measured)
-        assert executed <= strict.constraint.tolerance, f"executed RCM error {executed * 1e3:.3f} mm"
+        executed = max(
+            tool_geometry(*data.tool(q), strict.constraint.point).rcm_distance for q in measured
+        )
+        assert executed <= strict.constraint.tolerance, (
+            f"executed RCM error {executed * 1e3:.3f} mm"
+        )
         final = np.array(response.trajectory.points[-1].positions)
         assert np.abs(measured[-1] - final).max() < 5e-4, np.abs(measured[-1] - final).max()
-        assert executed < 1e-3   # projected plan: the executed error is the servo's tracking only
+        assert executed < 1e-3  # projected plan: the executed error is the servo's tracking only
 
 
 def test_running_sim_kinematics_equal_pinocchio(system, ros_node):

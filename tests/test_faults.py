@@ -1,10 +1,12 @@
-"""Faults over DDS with real processes: the simulator killed during an execution, the recorder killed
-with SIGKILL mid-run, a node restarted: the others go on without a restart.
+"""Faults over DDS with real processes: the simulator killed during an execution, the recorder
+killed with SIGKILL mid-run, a node restarted: the others go on without a restart.
 
 The recorder's SIGKILL in detail (a bag that `rcm bag repair` finishes, nothing lost but the last
-flush interval, <= ~1 s) is tests/test_recorder.py::test_killed_recorder_leaves_a_bag_that_repair_finishes;
-here the recorder is killed beside the planner and the simulator, and the bag it leaves is repaired.
+flush interval, <= ~1 s) is
+tests/test_recorder.py::test_killed_recorder_leaves_a_bag_that_repair_finishes; here the recorder
+is killed beside the planner and the simulator, and the bag it leaves is repaired.
 """
+
 import os
 import signal
 import subprocess
@@ -14,15 +16,17 @@ import time
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from test_sim_node import status_dict
 
 from rcm_msgs.msg import TrajectoryStatus
 from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import load_problem
-from test_sim_node import status_dict
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 STRICT = load_problem("seed_strict")
 
 
@@ -32,14 +36,25 @@ class System:
         self.client = RcmPlannerClient(node=ros_node)
         self.executor = self.client._executor
         self.states, self.statuses = [], []
-        ros_node.create_subscription(JointState, "/joint_states", lambda m: self.states.append(time.monotonic()), 10)
-        ros_node.create_subscription(TrajectoryStatus, "/iiwa/trajectory_status",
-                                     lambda m: self.statuses.append(status_dict(m)), LATCHED)
+        ros_node.create_subscription(
+            JointState, "/joint_states", lambda m: self.states.append(time.monotonic()), 10
+        )
+        ros_node.create_subscription(
+            TrajectoryStatus,
+            "/iiwa/trajectory_status",
+            lambda m: self.statuses.append(status_dict(m)),
+            LATCHED,
+        )
         self.watched: dict[str, subprocess.Popen] = {}
 
-    def start(self, name: str, package: str, executable_name: str, *arguments: str) -> subprocess.Popen:
-        process = self.processes.start(f"{name}_{time.monotonic_ns()}",
-                                       [str(executable(package, executable_name)), *arguments], cwd=self.tmp_path)
+    def start(
+        self, name: str, package: str, executable_name: str, *arguments: str
+    ) -> subprocess.Popen:
+        process = self.processes.start(
+            f"{name}_{time.monotonic_ns()}",
+            [str(executable(package, executable_name)), *arguments],
+            cwd=self.tmp_path,
+        )
         self.watched[name] = process
         return process
 
@@ -68,7 +83,9 @@ class System:
         self.spin_until(lambda: self.client.wait_for_server(timeout=0.2), 60, "/rcm_planner/plan")
 
     def plan_and_execute(self, goal, seed: int) -> PlanPath.Response:
-        return self.client.plan(goal=goal, planner="rrt_connect", seed=seed, execute=True, timeout=90)
+        return self.client.plan(
+            goal=goal, planner="rrt_connect", seed=seed, execute=True, timeout=90
+        )
 
 
 @pytest.fixture
@@ -84,11 +101,15 @@ def system(processes, ros_node, tmp_path):
 
 def test_killed_simulator_fails_the_execution_fast_and_a_new_one_is_served(system):
     # An execution in progress (empty start: from the simulator's joint states) ...
-    future = system.client._client.call_async(PlanPath.Request(planner="rrt_connect", goal=STRICT.goal.tolist(),
-                                                               seed=5, execute=True))
+    future = system.client._client.call_async(
+        PlanPath.Request(planner="rrt_connect", goal=STRICT.goal.tolist(), seed=5, execute=True)
+    )
     seen = len(system.statuses)
-    system.spin_until(lambda: future.done() or any(s["state"] == "executing" for s in system.statuses[seen:]),
-                      60, "the simulator executing the plan")
+    system.spin_until(
+        lambda: future.done() or any(s["state"] == "executing" for s in system.statuses[seen:]),
+        60,
+        "the simulator executing the plan",
+    )
     assert not future.done(), future.result().message
     # ... when the simulator dies: no final status will ever come.
     system.kill("sim")
@@ -110,10 +131,17 @@ def test_killed_simulator_fails_the_execution_fast_and_a_new_one_is_served(syste
 
 def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, tmp_path):
     bag = tmp_path / "bag"
-    system.start("recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={bag}")
-    system.spin_until(lambda: any(i.node_name == "recorder_node"
-                                  for i in system.node.get_subscriptions_info_by_topic("/joint_states")),
-                      60, "the recorder subscribed to /joint_states")
+    system.start(
+        "recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={bag}"
+    )
+    system.spin_until(
+        lambda: any(
+            i.node_name == "recorder_node"
+            for i in system.node.get_subscriptions_info_by_topic("/joint_states")
+        ),
+        60,
+        "the recorder subscribed to /joint_states",
+    )
     response = system.plan_and_execute(STRICT.goal, seed=8)
     assert response.success and response.message.endswith("executed"), response.message
 
@@ -122,8 +150,12 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
     system.fresh_states()
     response = system.plan_and_execute(STRICT.start, seed=9)
     assert response.success and response.message.endswith("executed"), response.message
-    repair = subprocess.run([sys.executable, "-m", "rcm_planner.cli", "bag", "repair", str(bag)],
-                            capture_output=True, text=True, timeout=60)
+    repair = subprocess.run(
+        [sys.executable, "-m", "rcm_planner.cli", "bag", "repair", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert repair.returncode == 0, repair.stdout + repair.stderr
     assert (bag / "metadata.yaml").exists()
 
@@ -133,11 +165,14 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
     system.fresh_states()
     system.start("planner", "rcm_planner", "planner_node")
     system.wait_for_planner()
-    # The killed planner's service may still be in the DDS graph (its lease has not run out), so the
-    # first request can go out before the new server is matched, and be lost: retry, as a client would.
-    for attempt in range(8):
+    # The killed planner's service may still be in the DDS graph (its lease has not run out), so
+    # the first request can go out before the new server is matched, and be lost: retry, as a
+    # client would.
+    for _attempt in range(8):
         try:
-            response = system.client.plan(goal=STRICT.goal, planner="rrt_connect", seed=10, execute=True, timeout=6)
+            response = system.client.plan(
+                goal=STRICT.goal, planner="rrt_connect", seed=10, execute=True, timeout=6
+            )
             break
         except TimeoutError:
             system.alive()
@@ -147,10 +182,15 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
 
     # A recorder restarted records again beside them.
     second = tmp_path / "bag2"
-    recorder = system.start("recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={second}")
+    recorder = system.start(
+        "recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={second}"
+    )
     # (its own log, not the graph: the killed recorder's subscription may linger there for a while)
-    system.spin_until(lambda: "recording /joint_states" in system.processes.log(recorder), 60,
-                      "the new recorder recording /joint_states")
+    system.spin_until(
+        lambda: "recording /joint_states" in system.processes.log(recorder),
+        60,
+        "the new recorder recording /joint_states",
+    )
     system.fresh_states()
     system.kill("recorder", signal.SIGINT)
     assert (second / "metadata.yaml").exists()

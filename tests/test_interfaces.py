@@ -1,4 +1,5 @@
 """rcm_msgs builds, imports, keeps its contract, and travels over real DDS."""
+
 import sys
 import time
 
@@ -14,44 +15,92 @@ def fields(message_type):
 
 def test_rcm_constraint_fields():
     assert fields(RcmConstraint) == {
-        "point": "geometry_msgs/Point", "outward_normal": "geometry_msgs/Vector3",
-        "tolerance": "double", "safety_radius": "double", "max_tilt": "double"}
+        "point": "geometry_msgs/Point",
+        "outward_normal": "geometry_msgs/Vector3",
+        "tolerance": "double",
+        "safety_radius": "double",
+        "max_tilt": "double",
+    }
 
 
 def test_planning_metrics_fields():
     assert fields(PlanningMetrics) == {
-        "planning_time": "double", "iterations": "uint32", "nodes": "uint32", "path_length": "double",
-        "distance_to_goal": "double", "max_rcm_error": "double", "waypoints": "uint32"}
+        "planning_time": "double",
+        "iterations": "uint32",
+        "nodes": "uint32",
+        "path_length": "double",
+        "distance_to_goal": "double",
+        "max_rcm_error": "double",
+        "waypoints": "uint32",
+    }
 
 
-CODES = ["SUCCESS", "INVALID_REQUEST", "INVALID_START", "INVALID_GOAL", "UNKNOWN_PLANNER", "NO_SOLUTION",
-         "NO_JOINT_STATE", "EXECUTION_FAILED"]
+CODES = [
+    "SUCCESS",
+    "INVALID_REQUEST",
+    "INVALID_START",
+    "INVALID_GOAL",
+    "UNKNOWN_PLANNER",
+    "NO_SOLUTION",
+    "NO_JOINT_STATE",
+    "EXECUTION_FAILED",
+]
 
 
 def test_plan_path_request_and_response():
     assert fields(PlanPath.Request) == {
-        "planner": "string", "start": "sequence<double>", "goal": "sequence<double>",
-        "goal_tip": "geometry_msgs/Point", "rcm": "rcm_msgs/RcmConstraint", "max_iterations": "uint32",
-        "step_size": "double", "goal_tolerance": "double", "time_limit": "double", "seed": "int64",
-        "execute": "boolean"}
+        "planner": "string",
+        "start": "sequence<double>",
+        "goal": "sequence<double>",
+        "goal_tip": "geometry_msgs/Point",
+        "rcm": "rcm_msgs/RcmConstraint",
+        "max_iterations": "uint32",
+        "step_size": "double",
+        "goal_tolerance": "double",
+        "time_limit": "double",
+        "seed": "int64",
+        "execute": "boolean",
+    }
     assert fields(PlanPath.Response) == {
-        "success": "boolean", "error_code": "int32", "message": "string",
-        "trajectory": "trajectory_msgs/JointTrajectory", "metrics": "rcm_msgs/PlanningMetrics"}
+        "success": "boolean",
+        "error_code": "int32",
+        "message": "string",
+        "trajectory": "trajectory_msgs/JointTrajectory",
+        "metrics": "rcm_msgs/PlanningMetrics",
+    }
     assert [getattr(PlanPath.Response, c) for c in CODES] == list(range(8))
 
 
 def test_plan_insertion_request_and_response():
     assert fields(PlanInsertion.Request) == {
-        "start": "sequence<double>", "rcm": "rcm_msgs/RcmConstraint", "approach_distance": "double",
-        "insertion_depth": "double", "goal": "sequence<double>", "goal_tip": "geometry_msgs/Point",
-        "planner": "string", "retract": "boolean", "execute": "boolean", "seed": "int64", "time_limit": "double"}
+        "start": "sequence<double>",
+        "rcm": "rcm_msgs/RcmConstraint",
+        "approach_distance": "double",
+        "insertion_depth": "double",
+        "goal": "sequence<double>",
+        "goal_tip": "geometry_msgs/Point",
+        "planner": "string",
+        "retract": "boolean",
+        "execute": "boolean",
+        "seed": "int64",
+        "time_limit": "double",
+    }
     assert fields(PlanInsertion.Response) == {
-        "success": "boolean", "error_code": "int32", "message": "string",
-        "trajectory": "trajectory_msgs/JointTrajectory", "phase_names": "sequence<string>",
-        "phase_starts": "sequence<double>", "port_crossing_time": "double", "metrics": "rcm_msgs/PlanningMetrics"}
-    assert [getattr(PlanInsertion.Response, c) for c in CODES] == list(range(8))   # PlanPath's numbers
+        "success": "boolean",
+        "error_code": "int32",
+        "message": "string",
+        "trajectory": "trajectory_msgs/JointTrajectory",
+        "phase_names": "sequence<string>",
+        "phase_starts": "sequence<double>",
+        "port_crossing_time": "double",
+        "metrics": "rcm_msgs/PlanningMetrics",
+    }
+    assert [getattr(PlanInsertion.Response, c) for c in CODES] == list(
+        range(8)
+    )  # PlanPath's numbers
     assert PlanInsertion.Response.PORT_UNREACHABLE == 8
     from rcm_planner.core import ErrorCode
+
     assert ErrorCode.PORT_UNREACHABLE == PlanInsertion.Response.PORT_UNREACHABLE
 
 
@@ -80,6 +129,7 @@ except KeyboardInterrupt:
 
 def test_constraint_travels_between_processes_over_dds(processes, ros_node):
     import rclpy
+
     publisher = processes.start("publisher", [sys.executable, "-c", PUBLISHER])
     received = []
     ros_node.create_subscription(RcmConstraint, "/rcm_test/constraint", received.append, 10)
@@ -91,7 +141,8 @@ def test_constraint_travels_between_processes_over_dds(processes, ros_node):
         executor.spin_once(timeout_sec=0.1)
     assert received, "no message over DDS within 20 s:\n" + processes.log(publisher)
     message = received[0]
-    np.testing.assert_allclose([message.point.x, message.point.y, message.point.z],
-                               [0.695342, 0.475406, 0.477245])
+    np.testing.assert_allclose(
+        [message.point.x, message.point.y, message.point.z], [0.695342, 0.475406, 0.477245]
+    )
     assert (message.tolerance, message.safety_radius, message.max_tilt) == (0.01, 0.25, 1.0)
     assert message.outward_normal.z == 1.0

@@ -1,4 +1,6 @@
-"""One robot description: Pinocchio (URDF), MuJoCo (MJCF generated from it) and the KUKA DH table agree."""
+"""One robot description: Pinocchio (URDF), MuJoCo (MJCF generated from it) and the KUKA DH table
+agree."""
+
 import math
 
 import mujoco
@@ -8,7 +10,8 @@ import pytest
 from iiwa_needle_description import mjcf
 from rcm_planner.core import JOINT_NAMES, RobotModel
 
-# LBR iiwa 7 R800, standard DH (a = 0), from KUKA's data as used by the seed code: the independent oracle.
+# LBR iiwa 7 R800, standard DH (a = 0), from KUKA's data as used by the seed code: the independent
+# oracle.
 DH_ALPHA_DEG = (-90, 90, 90, -90, -90, 90, 0)
 DH_D = (0.34, 0.0, 0.40, 0.0, 0.40, 0.0, 0.126)
 NEEDLE_LENGTH = 0.519
@@ -21,10 +24,14 @@ def dh_flange(q):
     transform = np.eye(4)
     for theta, alpha, d in zip(q, np.radians(DH_ALPHA_DEG), DH_D):
         ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-        transform = transform @ np.array([[ct, -st * ca, st * sa, 0.0],
-                                          [st, ct * ca, -ct * sa, 0.0],
-                                          [0.0, sa, ca, d],
-                                          [0.0, 0.0, 0.0, 1.0]])
+        transform = transform @ np.array(
+            [
+                [ct, -st * ca, st * sa, 0.0],
+                [st, ct * ca, -ct * sa, 0.0],
+                [0.0, sa, ca, d],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return transform
 
 
@@ -53,8 +60,12 @@ def test_pinocchio_equals_dh_on_1000_configurations(robot):
         base, tip = data.tool(q)
         flange = dh_flange(q)
         expected_tip = flange[:3, 3] + NEEDLE_LENGTH * flange[:3, 2]
-        worst = max(worst, np.abs(base - flange[:3, 3]).max(), np.abs(tip - expected_tip).max(),
-                    np.abs(data.flange_pose().rotation - flange[:3, :3]).max())
+        worst = max(
+            worst,
+            np.abs(base - flange[:3, 3]).max(),
+            np.abs(tip - expected_tip).max(),
+            np.abs(data.flange_pose().rotation - flange[:3, :3]).max(),
+        )
     assert worst < 1e-6
 
 
@@ -80,7 +91,8 @@ def test_mujoco_model_keeps_limits_and_capsules(robot):
 
 
 def test_motion_bounds_hold_for_random_small_motions(robot):
-    """The per-joint bounds behind the edge-check resolution really bound how far the tool moves."""
+    """The per-joint bounds behind the edge-check resolution really bound how far the tool
+    moves."""
     data = robot.create_data()
     weights = robot.tool_motion_weights("segment")
     turn = robot.tool_rotation_weights()

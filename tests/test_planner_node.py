@@ -1,4 +1,5 @@
 """planner_node in a subprocess, called over DDS with RcmPlannerClient."""
+
 import time
 from pathlib import Path
 
@@ -17,7 +18,9 @@ from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANNER_NODE = ROOT / "ros2_ws/install/rcm_planner/lib/rcm_planner/planner_node"
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 SHORT_YAML = "{planner: rrt_connect, goal: [0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0]}"
 
 
@@ -52,16 +55,18 @@ def planner(processes, ros_node):
 def test_plan_over_dds_with_joint_states_as_start(planner, ros_node, processes):
     process, client = planner
     strict = load_problem("seed_strict")
-    executor = client._executor   # the client spins the test's node
+    executor = client._executor  # the client spins the test's node
 
     # The start comes from /joint_states, as it would from the simulator.
     states = ros_node.create_publisher(JointState, "/joint_states", 10)
     errors = []
-    ros_node.create_subscription(Float64, "/rcm_planner/rcm_error", lambda m: errors.append(m.data), 10)
+    ros_node.create_subscription(
+        Float64, "/rcm_planner/rcm_error", lambda m: errors.append(m.data), 10
+    )
     joint_state = JointState(name=list(JOINT_NAMES), position=strict.start.tolist())
     ros_node.create_timer(0.02, lambda: states.publish(joint_state))
     spin_until(executor, lambda: errors, 20, "/rcm_planner/rcm_error", process, processes)
-    assert errors[-1] < 1e-9   # the start is on the RCM
+    assert errors[-1] < 1e-9  # the start is on the RCM
 
     response = client.call(request_from_yaml(SHORT_YAML), timeout=60)
     assert response.success and response.error_code == PlanPath.Response.SUCCESS, response.message
@@ -76,32 +81,44 @@ def test_plan_over_dds_with_joint_states_as_start(planner, ros_node, processes):
     metrics = response.metrics
     assert metrics.waypoints == len(points) and metrics.max_rcm_error < strict.constraint.tolerance
     positions = np.array([p.positions for p in points])
-    assert metrics.path_length == pytest.approx(np.sum(np.linalg.norm(np.diff(positions, axis=0), axis=1)))
+    assert metrics.path_length == pytest.approx(
+        np.sum(np.linalg.norm(np.diff(positions, axis=0), axis=1))
+    )
 
     # A late subscriber still gets the last plan and the markers (transient local).
     latched, markers = [], []
-    ros_node.create_subscription(JointTrajectory, "/rcm_planner/trajectory", latched.append, LATCHED)
+    ros_node.create_subscription(
+        JointTrajectory, "/rcm_planner/trajectory", latched.append, LATCHED
+    )
     ros_node.create_subscription(MarkerArray, "/rcm_planner/markers", markers.append, LATCHED)
     spin_until(executor, lambda: latched and markers, 20, "latched trajectory and markers")
     assert len(latched[-1].points) == len(points)
     by_id = {m.id: m for m in markers[-1].markers}
     assert all(m.header.frame_id == "world" for m in by_id.values())
-    assert by_id[0].type == Marker.SPHERE and by_id[0].scale.x == pytest.approx(2 * strict.constraint.tolerance)
+    assert by_id[0].type == Marker.SPHERE and by_id[0].scale.x == pytest.approx(
+        2 * strict.constraint.tolerance
+    )
     assert by_id[1].scale.x == pytest.approx(2 * strict.constraint.safety_radius)
     assert by_id[2].type == Marker.ARROW
     tips = np.array([[p.x, p.y, p.z] for p in by_id[5].points])
     assert by_id[5].type == Marker.LINE_STRIP and len(tips) == len(points)
     data = RobotModel().create_data()
     np.testing.assert_allclose(tips[-1], data.tool(positions[-1])[1], atol=1e-9)
-    np.testing.assert_allclose([by_id[3].pose.position.x, by_id[3].pose.position.y, by_id[3].pose.position.z],
-                               tips[0], atol=1e-9)
+    np.testing.assert_allclose(
+        [by_id[3].pose.position.x, by_id[3].pose.position.y, by_id[3].pose.position.z],
+        tips[0],
+        atol=1e-9,
+    )
 
 
 def test_bad_requests_get_codes_and_the_node_keeps_serving(planner):
     _, client = planner
     strict = load_problem("seed_strict")
     no_state = client.plan(goal=strict.goal, timeout=10)
-    assert no_state.error_code == PlanPath.Response.NO_JOINT_STATE and "joint_states" in no_state.message
+    assert (
+        no_state.error_code == PlanPath.Response.NO_JOINT_STATE
+        and "joint_states" in no_state.message
+    )
     unknown = client.plan(start=strict.start, goal=strict.goal, planner="prm")
     assert unknown.error_code == PlanPath.Response.UNKNOWN_PLANNER
     bad_start = client.plan(start=strict.start_raw, goal=strict.goal)
@@ -113,23 +130,38 @@ def test_bad_requests_get_codes_and_the_node_keeps_serving(planner):
     assert bad_normal.error_code == PlanPath.Response.INVALID_REQUEST
     assert "rcm.outward_normal" in bad_normal.message
     no_sim = client.plan(start=strict.start, goal=strict.goal, execute=True, seed=1)
-    assert no_sim.error_code == PlanPath.Response.EXECUTION_FAILED and "simulator" in no_sim.message
+    assert (
+        no_sim.error_code == PlanPath.Response.EXECUTION_FAILED and "simulator" in no_sim.message
+    )
     good = client.plan(start=strict.start, goal=strict.goal, planner="rrt", seed=2)
     assert good.success, good.message
 
 
-@pytest.mark.parametrize("parameter, words", [
-    ("problem:=no_such_problem", ["problem 'no_such_problem' not found", "seed_patient"]),
-    ("checks.orientation:=false", ["checks.orientation must be on", "torso"]),
-    ("planners.rrt.goal_bais:=0.5", ["unknown parameters ['planners.rrt.goal_bais']"]),
-    ("planners.rrt_star.neighbourhood_radius:=-1.0", ["planners.rrt_star.neighbourhood_radius must be a positive"]),
-    ("default_planner:=prm", ["default_planner 'prm' is not one of"]),
-])
+@pytest.mark.parametrize(
+    "parameter, words",
+    [
+        ("problem:=no_such_problem", ["problem 'no_such_problem' not found", "seed_patient"]),
+        ("checks.orientation:=false", ["checks.orientation must be on", "torso"]),
+        ("planners.rrt.goal_bais:=0.5", ["unknown parameters ['planners.rrt.goal_bais']"]),
+        (
+            "planners.rrt_star.neighbourhood_radius:=-1.0",
+            ["planners.rrt_star.neighbourhood_radius must be a positive"],
+        ),
+        ("default_planner:=prm", ["default_planner 'prm' is not one of"]),
+    ],
+)
 def test_bad_parameters_stop_the_node_with_one_clear_line(parameter, words):
     import subprocess
+
     from rcm_planner.bringup import executable
-    run = subprocess.run([str(executable("rcm_planner", "planner_node")), "--ros-args", "-p", parameter],
-                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+
+    run = subprocess.run(
+        [str(executable("rcm_planner", "planner_node")), "--ros-args", "-p", parameter],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        stdin=subprocess.DEVNULL,
+    )
     output = run.stdout + run.stderr
     assert run.returncode == 1, output
     assert "Traceback" not in output and "cannot start" in output, output

@@ -1,11 +1,21 @@
 """Planners and the planning pipeline of rcm_planner.core (no ROS)."""
-import numpy as np
-import pytest
 
 from dataclasses import replace
 
-from rcm_planner.core import (PLANNER_NAMES, ErrorCode, PlannerSettings, PlanRequest, RcmConstraint, RcmPlanner,
-                              RobotModel, ValidityChecker, tool_geometry)
+import numpy as np
+import pytest
+
+from rcm_planner.core import (
+    PLANNER_NAMES,
+    ErrorCode,
+    PlannerSettings,
+    PlanRequest,
+    RcmConstraint,
+    RcmPlanner,
+    RobotModel,
+    ValidityChecker,
+    tool_geometry,
+)
 
 SEEDS = {"rrt": 2, "rrt_star": 2, "informed_rrt_star": 2, "rrt_connect": 1}
 
@@ -48,14 +58,18 @@ def test_each_planner_solves_the_seed_problems(robot, planners, problem, name):
     assert all(checker.check_edge(a, b).ok for a, b in zip(positions[:-1], positions[1:]))
     # Metrics agree with an independent recomputation.
     assert metrics.waypoints == len(positions)
-    assert metrics.path_length == pytest.approx(np.sum(np.linalg.norm(np.diff(positions, axis=0), axis=1)))
-    assert metrics.distance_to_goal == pytest.approx(np.linalg.norm(positions[-1] - p.goal), abs=1e-12)
+    assert metrics.path_length == pytest.approx(
+        np.sum(np.linalg.norm(np.diff(positions, axis=0), axis=1))
+    )
+    assert metrics.distance_to_goal == pytest.approx(
+        np.linalg.norm(positions[-1] - p.goal), abs=1e-12
+    )
     independent = independent_max_rcm_error(robot, positions, p.constraint.point)
     assert independent <= metrics.max_rcm_error + 1e-6
     assert metrics.max_rcm_error <= p.constraint.tolerance
     if name == "rrt_connect":
         assert metrics.distance_to_goal < 1e-9
-        if problem == "seed_patient":   # seed_report's raw start itself is 10.8 mm off the RCM
+        if problem == "seed_patient":  # seed_report's raw start itself is 10.8 mm off the RCM
             assert metrics.max_rcm_error < 1e-4
 
 
@@ -75,7 +89,10 @@ def test_trajectory_respects_the_limits_and_times_increase(robot, planners):
 def test_same_seed_same_plan(planners, name):
     planner = planners["seed_patient"]
     p = planner.problem
-    first, second = (planner.plan(PlanRequest(planner=name, start=p.start, goal=p.goal, seed=7)) for _ in range(2))
+    first, second = (
+        planner.plan(PlanRequest(planner=name, start=p.start, goal=p.goal, seed=7))
+        for _ in range(2)
+    )
     assert first.success and second.success
     np.testing.assert_array_equal(first.trajectory.positions, second.trajectory.positions)
 
@@ -93,16 +110,28 @@ def test_projection_option_puts_the_star_planners_on_the_manifold(robot):
 def test_iteration_limit_gives_no_solution_with_the_best_distance(planners):
     planner = planners["seed_patient"]
     p = planner.problem
-    result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, max_iterations=5, seed=1))
+    result = planner.plan(
+        PlanRequest(planner="rrt", start=p.start, goal=p.goal, max_iterations=5, seed=1)
+    )
     assert not result.success and result.code == ErrorCode.NO_SOLUTION
-    assert "max_iterations (5 iterations)" in result.message and "closest approach" in result.message
+    assert (
+        "max_iterations (5 iterations)" in result.message and "closest approach" in result.message
+    )
 
 
 def test_time_limit_gives_no_solution(planners):
     planner = planners["seed_patient"]
     p = planner.problem
-    result = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, time_limit=0.01,
-                                      max_iterations=100000, seed=1))
+    result = planner.plan(
+        PlanRequest(
+            planner="rrt_star",
+            start=p.start,
+            goal=p.goal,
+            time_limit=0.01,
+            max_iterations=100000,
+            seed=1,
+        )
+    )
     assert result.code == ErrorCode.NO_SOLUTION and "time_limit" in result.message
 
 
@@ -118,22 +147,25 @@ def test_goal_tip_is_solved_by_ik_under_the_rcm(robot, planners):
     assert tool_geometry(base, tip, p.constraint.point).rcm_distance < 1e-5
 
 
-@pytest.mark.parametrize("request_args, code, words", [
-    ({"planner": "rrt_sharp"}, ErrorCode.UNKNOWN_PLANNER, "rrt_connect"),
-    ({"start": np.zeros(6)}, ErrorCode.INVALID_START, "7 joint angles"),
-    ({"start": np.full(7, np.nan)}, ErrorCode.INVALID_START, "finite"),
-    ({"goal": np.zeros(8)}, ErrorCode.INVALID_GOAL, "7 joint angles"),
-    ({"goal": [0, 0, 0, 0, 0, 0, 3.2]}, ErrorCode.INVALID_GOAL, "iiwa_joint_7"),
-    ({"goal": np.zeros(7)}, ErrorCode.INVALID_GOAL, "rcm"),
-    ({"start": "raw"}, ErrorCode.INVALID_START, "rcm: 0.0108"),
-    ({"goal": None, "goal_tip": [2.0, 0.0, 0.0]}, ErrorCode.INVALID_GOAL, "needle is only"),
-    ({"goal": None, "goal_tip": [np.inf, 0.0, 0.0]}, ErrorCode.INVALID_GOAL, "finite"),
-    ({"step_size": -0.1}, ErrorCode.INVALID_REQUEST, "step_size"),
-    ({"time_limit": 1e6}, ErrorCode.INVALID_REQUEST, "time_limit"),
-    ({"goal_tolerance": float("nan")}, ErrorCode.INVALID_REQUEST, "goal_tolerance"),
-    ({"max_iterations": 10 ** 9}, ErrorCode.INVALID_REQUEST, "max_iterations"),
-    ({"start": None}, ErrorCode.NO_JOINT_STATE, "joint state"),
-])
+@pytest.mark.parametrize(
+    "request_args, code, words",
+    [
+        ({"planner": "rrt_sharp"}, ErrorCode.UNKNOWN_PLANNER, "rrt_connect"),
+        ({"start": np.zeros(6)}, ErrorCode.INVALID_START, "7 joint angles"),
+        ({"start": np.full(7, np.nan)}, ErrorCode.INVALID_START, "finite"),
+        ({"goal": np.zeros(8)}, ErrorCode.INVALID_GOAL, "7 joint angles"),
+        ({"goal": [0, 0, 0, 0, 0, 0, 3.2]}, ErrorCode.INVALID_GOAL, "iiwa_joint_7"),
+        ({"goal": np.zeros(7)}, ErrorCode.INVALID_GOAL, "rcm"),
+        ({"start": "raw"}, ErrorCode.INVALID_START, "rcm: 0.0108"),
+        ({"goal": None, "goal_tip": [2.0, 0.0, 0.0]}, ErrorCode.INVALID_GOAL, "needle is only"),
+        ({"goal": None, "goal_tip": [np.inf, 0.0, 0.0]}, ErrorCode.INVALID_GOAL, "finite"),
+        ({"step_size": -0.1}, ErrorCode.INVALID_REQUEST, "step_size"),
+        ({"time_limit": 1e6}, ErrorCode.INVALID_REQUEST, "time_limit"),
+        ({"goal_tolerance": float("nan")}, ErrorCode.INVALID_REQUEST, "goal_tolerance"),
+        ({"max_iterations": 10**9}, ErrorCode.INVALID_REQUEST, "max_iterations"),
+        ({"start": None}, ErrorCode.NO_JOINT_STATE, "joint state"),
+    ],
+)
 def test_bad_requests_get_specific_codes(planners, request_args, code, words):
     planner = planners["seed_patient"]
     p = planner.problem
@@ -149,37 +181,76 @@ def test_a_request_constraint_replaces_the_default(planners):
     planner = planners["seed_patient"]
     p = planner.problem
     loose = RcmConstraint(point=p.constraint.point, tolerance=0.02)
-    result = planner.plan(PlanRequest(planner="rrt_connect", start=p.start_raw, goal=p.goal, constraint=loose, seed=1))
+    result = planner.plan(
+        PlanRequest(
+            planner="rrt_connect", start=p.start_raw, goal=p.goal, constraint=loose, seed=1
+        )
+    )
     assert result.success, result.message
 
 
-def test_execution_margin_keeps_plans_inside_the_tolerance_unless_the_start_is_not(robot, planners):
+def test_execution_margin_keeps_plans_inside_the_tolerance_unless_the_start_is_not(
+    robot, planners
+):
     planner = planners["seed_patient"]
     margin, p = planner.settings.execution_margin, planner.problem
     tolerance = p.constraint.tolerance
     assert margin > 0.0
     result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, seed=2))
     assert result.success, result.message
-    assert independent_max_rcm_error(robot, result.trajectory.positions, p.constraint.point) <= tolerance - margin
-    # A start between tolerance - margin and the tolerance is valid: the plan then keeps the tolerance.
+    assert (
+        independent_max_rcm_error(robot, result.trajectory.positions, p.constraint.point)
+        <= tolerance - margin
+    )
+    # A start between tolerance - margin and the tolerance is valid: the plan then keeps the
+    # tolerance.
     checker = planner.checker()
-    start = next(q for q in (p.start + s * (p.start_raw - p.start) for s in np.linspace(0, 1, 101))
-                 if tolerance - margin < tool_geometry(*robot.create_data().tool(q), p.constraint.point).rcm_distance)
+    start = next(
+        q
+        for q in (p.start + s * (p.start_raw - p.start) for s in np.linspace(0, 1, 101))
+        if tolerance - margin
+        < tool_geometry(*robot.create_data().tool(q), p.constraint.point).rcm_distance
+    )
     assert checker.check(start).ok, checker.check(start).message()
     result = planner.plan(PlanRequest(planner="rrt_connect", start=start, goal=p.goal, seed=1))
     assert result.success, result.message
 
 
-@pytest.mark.parametrize("change, words", [
-    (lambda v: v["planners"]["rrt"].update(goal_bais=0.5), ["planners.rrt", "unknown ['goal_bais']"]),
-    (lambda v: v["planners"]["rrt_connect"].pop("max_step"), ["planners.rrt_connect", "missing ['max_step']"]),
-    (lambda v: v["planners"].pop("rrt"), ["planners must be exactly"]),
-    (lambda v: v["planners"]["rrt"].update(goal_bias=1.0), ["goal_bias must be below 1"]),
-    (lambda v: v["planners"]["rrt"].update(projection="yes"), ["projection must be true or false"]),
-    (lambda v: v.update(shortcut_atempts=3), ["unknown planner settings: ['shortcut_atempts']"]),
-    (lambda v: v.pop("time_limit"), ["missing ['time_limit']"]),
-    (lambda v: v["checks"].update(orientaton=False), ["unknown checks: ['orientaton']"]),
-], ids=["misspelt", "missing", "planner missing", "bias", "bool", "node misspelt", "node missing", "checks"])
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (
+            lambda v: v["planners"]["rrt"].update(goal_bais=0.5),
+            ["planners.rrt", "unknown ['goal_bais']"],
+        ),
+        (
+            lambda v: v["planners"]["rrt_connect"].pop("max_step"),
+            ["planners.rrt_connect", "missing ['max_step']"],
+        ),
+        (lambda v: v["planners"].pop("rrt"), ["planners must be exactly"]),
+        (lambda v: v["planners"]["rrt"].update(goal_bias=1.0), ["goal_bias must be below 1"]),
+        (
+            lambda v: v["planners"]["rrt"].update(projection="yes"),
+            ["projection must be true or false"],
+        ),
+        (
+            lambda v: v.update(shortcut_atempts=3),
+            ["unknown planner settings: ['shortcut_atempts']"],
+        ),
+        (lambda v: v.pop("time_limit"), ["missing ['time_limit']"]),
+        (lambda v: v["checks"].update(orientaton=False), ["unknown checks: ['orientaton']"]),
+    ],
+    ids=[
+        "misspelt",
+        "missing",
+        "planner missing",
+        "bias",
+        "bool",
+        "node misspelt",
+        "node missing",
+        "checks",
+    ],
+)
 def test_planner_settings_name_what_is_wrong(change, words):
     values = PlannerSettings.load().as_dict()
     change(values)
@@ -199,4 +270,7 @@ def test_a_default_iteration_count_is_no_reason_to_give_up_without_a_path(planne
         assert result.success, result.message
         assert result.search.first_solution_iteration == result.search.iterations
     star = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, seed=2)).search
-    assert star.iterations == max(budget, star.first_solution_iteration) and star.first_solution_iteration > 0
+    assert (
+        star.iterations == max(budget, star.first_solution_iteration)
+        and star.first_solution_iteration > 0
+    )

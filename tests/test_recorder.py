@@ -1,6 +1,7 @@
 """recorder_node over real DDS: what it records (reopened with rosbags and checked with the mcap
 library), how it stops (~/stop, SIGTERM, SIGKILL + `rcm bag repair`) and how it fails (unwritable
 path, full disk) without ceasing to serve."""
+
 import os
 import resource
 import shutil
@@ -12,141 +13,25 @@ from pathlib import Path
 import pytest
 import yaml
 from rclpy.serialization import deserialize_message
+from recorder_publishers import make_messages
 from rosbags.highlevel import AnyReader
 from std_srvs.srv import Trigger
+from test_bag_tools import rcm, validate_mcap
 
 from rcm_planner.bag import BagError, BagReader
-from test_bag_tools import rcm, validate_mcap
 
 RECORDER = shutil.which("recorder_node")
 
-# Shared by the publisher process and the test: known messages with every field set.
-MESSAGES = r'''
-def make_messages():
-    from builtin_interfaces.msg import Duration, Time
-    from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-    from rcm_msgs.msg import PlanningMetrics
-    from sensor_msgs.msg import CompressedImage, JointState
-    from std_msgs.msg import ColorRGBA, Float64, Header, String
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-    from visualization_msgs.msg import Marker, MarkerArray, MeshFile, UVCoordinate
-    names = [f"iiwa_joint_{j}" for j in range(1, 8)]
-
-    def header(i):
-        return Header(stamp=Time(sec=1000 + i, nanosec=500 + i), frame_id="iiwa_link_0")
-
-    def trajectory(i):
-        return JointTrajectory(header=header(i), joint_names=names, points=[JointTrajectoryPoint(
-            positions=[0.1 * i + j for j in range(7)], velocities=[0.01 * k] * 7, accelerations=[-0.5] * 7,
-            effort=[2.0] * 7, time_from_start=Duration(sec=k, nanosec=250_000_000)) for k in range(3)])
-
-    def markers(i):
-        return MarkerArray(markers=[Marker(
-            header=header(i), ns="rcm", id=i, type=Marker.LINE_STRIP, action=Marker.ADD,
-            pose=Pose(position=Point(x=0.1 * i, y=0.2, z=0.3), orientation=Quaternion(x=0.0, y=0.0, z=0.6, w=0.8)),
-            scale=Vector3(x=0.01, y=0.02, z=0.03), color=ColorRGBA(r=1.0, g=0.5, b=0.25, a=0.75),
-            lifetime=Duration(sec=1, nanosec=5), frame_locked=True,
-            points=[Point(x=float(k), y=float(i), z=0.5) for k in range(4)],
-            colors=[ColorRGBA(r=0.125 * k, g=0.25, b=0.375, a=1.0) for k in range(4)],
-            texture_resource="package://iiwa_sim/texture.png",
-            texture=CompressedImage(header=header(i), format="png", data=bytes([137, 80, 78, 71, i])),
-            uv_coordinates=[UVCoordinate(u=0.25 * k, v=0.5) for k in range(4)], text=f"edge {i}",
-            mesh_resource="package://iiwa_sim/needle.stl",
-            mesh_file=MeshFile(filename="needle.stl", data=bytes([0, 1, 2, i])), mesh_use_embedded_materials=True)])
-
-    return {
-        "/robot_description": [String(data='<robot name="iiwa7_needle"/>')],
-        "/joint_states": [JointState(header=header(i), name=names, position=[0.01 * i + j for j in range(7)],
-                                     velocity=[0.1 * j for j in range(7)], effort=[-float(j) for j in range(7)])
-                          for i in range(20)],
-        "/rcm_planner/trajectory": [trajectory(i) for i in range(3)],
-        "/iiwa/joint_trajectory": [trajectory(i) for i in range(3)],
-        "/rcm_planner/markers": [markers(i) for i in range(5)],
-        "/rcm_planner/rcm_error": [Float64(data=1e-4 * i) for i in range(20)],
-        "/rcm_test/metrics": [PlanningMetrics(planning_time=0.5 + i, iterations=12, nodes=34, path_length=1.5,
-                                              distance_to_goal=0.001, max_rcm_error=0.0009, waypoints=56)
-                              for i in range(2)],
-    }
-'''
-
-PUBLISHER = MESSAGES + r'''
-import time
-import rclpy
-from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile
-rclpy.init()
-node = rclpy.create_node("recorder_test_publisher")
-messages = make_messages()
-latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-publishers = {topic: node.create_publisher(type(sequence[0]), topic, latched if topic == "/robot_description" else 100)
-              for topic, sequence in messages.items()}
-publishers["/robot_description"].publish(messages["/robot_description"][0])
-print("latched", flush=True)
-live = {topic: publisher for topic, publisher in publishers.items() if topic != "/robot_description"}
-while any(publisher.get_subscription_count() == 0 for publisher in live.values()):
-    time.sleep(0.01)
-for i in range(max(map(len, messages.values()))):
-    for topic, publisher in live.items():
-        if i < len(messages[topic]):
-            publisher.publish(messages[topic][i])
-    time.sleep(0.005)
-assert all(publisher.wait_for_all_acked(Duration(seconds=10)) for publisher in live.values())
-print("done", flush=True)
-try:
-    rclpy.spin(node)  # the latched message stays available
-except KeyboardInterrupt:
-    pass
-'''
-
-# /joint_states at 100 Hz until stopped; position[0] counts, header.stamp is the publish time.
-STREAM = r'''
-import rclpy
-from sensor_msgs.msg import JointState
-rclpy.init()
-node = rclpy.create_node("recorder_test_stream")
-publisher = node.create_publisher(JointState, "/joint_states", 100)
-count = [0]
-def tick():
-    message = JointState(name=["iiwa_joint_1"], position=[float(count[0])], velocity=[0.0], effort=[0.0])
-    message.header.stamp = node.get_clock().now().to_msg()
-    publisher.publish(message)
-    count[0] += 1
-node.create_timer(0.01, tick)
-try:
-    rclpy.spin(node)
-except KeyboardInterrupt:
-    pass
-'''
-
-# A simulation at 10 x real time from 42 s: /clock and /joint_states at 100 Hz (wall).
-SIMULATION = r'''
-import rclpy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-rclpy.init()
-node = rclpy.create_node("recorder_test_simulation")
-clock = node.create_publisher(Clock, "/clock", 10)
-states = node.create_publisher(JointState, "/joint_states", 100)
-tick = [0]
-def step():
-    tick[0] += 1
-    message = Clock()
-    message.clock.sec, message.clock.nanosec = divmod(42_000_000_000 + tick[0] * 100_000_000, 1_000_000_000)
-    clock.publish(message)
-    states.publish(JointState(name=["iiwa_joint_1"], position=[float(tick[0])], velocity=[0.0], effort=[0.0]))
-node.create_timer(0.01, step)
-try:
-    rclpy.spin(node)
-except KeyboardInterrupt:
-    pass
-'''
+# Publisher processes (tests/recorder_publishers.py): known messages, a stream, a simulation.
+PUBLISHERS = str(Path(__file__).with_name("recorder_publishers.py"))
 
 
 def recorder(processes, tmp_path, *parameters, name="recorder"):
     assert RECORDER, "recorder_node is not on PATH: source scripts/env.sh"
     arguments = [f"{key}:={value}" for key, value in parameters]
-    return processes.start(name, [RECORDER, "--ros-args", *sum((["-p", a] for a in arguments), [])],
-                           cwd=tmp_path)
+    return processes.start(
+        name, [RECORDER, "--ros-args", *sum((["-p", a] for a in arguments), [])], cwd=tmp_path
+    )
 
 
 class Ros:
@@ -154,6 +39,7 @@ class Ros:
 
     def __init__(self, node, processes):
         import rclpy
+
         self.node, self.processes = node, processes
         self.executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
@@ -162,9 +48,12 @@ class Ros:
         deadline = time.monotonic() + timeout
         while not condition():
             for process in watch:
-                assert process.poll() is None, f"{what}: process died\n{self.processes.log(process)}"
+                assert process.poll() is None, (
+                    f"{what}: process died\n{self.processes.log(process)}"
+                )
             assert time.monotonic() < deadline, f"not within {timeout} s: {what}\n" + "\n".join(
-                self.processes.log(p) for p in watch)
+                self.processes.log(p) for p in watch
+            )
             self.executor.spin_once(timeout_sec=0.02)
 
     def call(self, service: str, request=None, service_type=Trigger, timeout: float = 20.0):
@@ -178,11 +67,19 @@ class Ros:
     def set_parameter(self, node_name: str, name: str, value) -> None:
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
-        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        assert self.call(f"/{node_name}/set_parameters", request, SetParameters).results[0].successful
+
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]
+        )
+        assert (
+            self.call(f"/{node_name}/set_parameters", request, SetParameters).results[0].successful
+        )
 
     def subscribed(self, topic: str):
-        return lambda: any(i.node_name == "recorder_node" for i in self.node.get_subscriptions_info_by_topic(topic))
+        return lambda: any(
+            i.node_name == "recorder_node"
+            for i in self.node.get_subscriptions_info_by_topic(topic)
+        )
 
 
 @pytest.fixture
@@ -199,34 +96,51 @@ def output_contains(processes, process, text):
 
 
 def test_records_every_topic_as_published(tmp_path, processes, ros):
-    namespace = {}
-    exec(MESSAGES, namespace)
-    expected = namespace["make_messages"]()
-    publisher = processes.start("publisher", [sys.executable, "-c", PUBLISHER])
-    ros.wait(output_contains(processes, publisher, "latched"), "latched message published", watch=[publisher])
+    expected = make_messages()
+    publisher = processes.start("publisher", [sys.executable, PUBLISHERS, "messages"])
+    ros.wait(
+        output_contains(processes, publisher, "latched"),
+        "latched message published",
+        watch=[publisher],
+    )
     bag = tmp_path / "first"
     topics = "[" + ",".join(f'"{t}"' for t in expected) + "]"
     node = recorder(processes, tmp_path, ("output_dir", bag), ("topics", topics))
-    ros.wait(output_contains(processes, publisher, "done"), "publisher done", watch=[publisher, node])
+    ros.wait(
+        output_contains(processes, publisher, "done"), "publisher done", watch=[publisher, node]
+    )
     answer = ros.call("/recorder_node/stop")
-    assert answer.success and answer.message == f"{sum(map(len, expected.values()))} messages in {bag}"
+    assert (
+        answer.success
+        and answer.message == f"{sum(map(len, expected.values()))} messages in {bag}"
+    )
 
     with AnyReader([bag]) as reader:
         connections = {c.topic: c for c in reader.connections}
         assert {t: (c.msgtype, c.msgcount) for t, c in connections.items()} == {
-            t: (msgtype(m[0]), len(m)) for t, m in expected.items()}
+            t: (msgtype(m[0]), len(m)) for t, m in expected.items()
+        }
         latched = connections["/robot_description"].ext.offered_qos_profiles
         assert [q.durability.name for q in latched] == ["TRANSIENT_LOCAL"]
-        assert [q.durability.name for q in connections["/joint_states"].ext.offered_qos_profiles] == ["VOLATILE"]
+        assert [
+            q.durability.name for q in connections["/joint_states"].ext.offered_qos_profiles
+        ] == ["VOLATILE"]
         recorded = {t: [] for t in expected}
         for connection, log_time, raw in reader.messages():
-            recorded[connection.topic].append((log_time, reader.deserialize(raw, connection.msgtype), bytes(raw)))
+            recorded[connection.topic].append(
+                (log_time, reader.deserialize(raw, connection.msgtype), bytes(raw))
+            )
     for topic, sequence in expected.items():
-        assert [deserialize_message(raw, type(sequence[0])) for _, _, raw in recorded[topic]] == sequence, topic
+        assert [
+            deserialize_message(raw, type(sequence[0])) for _, _, raw in recorded[topic]
+        ] == sequence, topic
     times = [t for entries in recorded.values() for t, _, _ in entries]
     assert max(times) - min(times) < 30e9 and min(times) > 1.6e18  # ns since the epoch
     state = recorded["/joint_states"][3][1]  # decoded by rosbags, independently of ROS
-    assert list(state.position) == list(expected["/joint_states"][3].position) and state.header.stamp.nanosec == 503
+    assert (
+        list(state.position) == list(expected["/joint_states"][3].position)
+        and state.header.stamp.nanosec == 503
+    )
     assert recorded["/rcm_planner/markers"][2][1].markers[0].text == "edge 2"
     assert recorded["/rcm_test/metrics"][1][1].planning_time == 1.5
 
@@ -236,14 +150,19 @@ def test_records_every_topic_as_published(tmp_path, processes, ros):
     assert "MSG: visualization_msgs/Marker\n" in schemas["visualization_msgs/msg/MarkerArray"]
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["starting_time"]["nanoseconds_since_epoch"] == min(times)
-    assert all(t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
-               for t in info["topics_with_message_count"])
+    assert all(
+        t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+        for t in info["topics_with_message_count"]
+    )
 
-    # A second bag from ~/start, at the default path, gets the latched message again; SIGTERM finishes it.
+    # A second bag from ~/start, at the default path, gets the latched message again; SIGTERM
+    # finishes it.
     assert not ros.call("/recorder_node/start").success  # never into an existing bag
     ros.set_parameter("recorder_node", "output_dir", "")
     answer = ros.call("/recorder_node/start")
-    assert answer.success and Path(answer.message).parent == tmp_path / "out" / "bags", answer.message
+    assert answer.success and Path(answer.message).parent == tmp_path / "out" / "bags", (
+        answer.message
+    )
     second = Path(answer.message) / f"{Path(answer.message).name}_0.mcap"
     # Nothing else is published any more: a chunk in the file is the latched message, flushed.
     ros.wait(lambda: second.stat().st_size > 1000, "latched message recorded again", watch=[node])
@@ -255,7 +174,7 @@ def test_records_every_topic_as_published(tmp_path, processes, ros):
 
 
 def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, ros):
-    stream = processes.start("stream", [sys.executable, "-c", STREAM])
+    stream = processes.start("stream", [sys.executable, PUBLISHERS, "stream"])
     bag = tmp_path / "killed"
     node = recorder(processes, tmp_path, ("output_dir", bag))
     ros.wait(ros.subscribed("/joint_states"), "recorder subscribed", watch=[stream, node])
@@ -274,19 +193,28 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     validate_mcap(bag / "killed_0.mcap")
     with AnyReader([bag]) as reader:
         (connection,) = reader.connections
-        counts = [reader.deserialize(raw, connection.msgtype).position[0] for _, _, raw in reader.messages()]
+        counts = [
+            reader.deserialize(raw, connection.msgtype).position[0]
+            for _, _, raw in reader.messages()
+        ]
         last = max(t for _, t, _ in reader.messages())
-    assert len(counts) > 100 and counts == [counts[0] + k for k in range(len(counts))]  # nothing missing
+    assert len(counts) > 100 and counts == [
+        counts[0] + k for k in range(len(counts))
+    ]  # nothing missing
     # Lost: at most what arrived since the last flush (1 s), plus the timer's slack.
     assert killed_at - last < 1.3e9, f"lost the last {(killed_at - last) / 1e9:.2f} s"
 
 
 def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_path, processes, ros):
-    stream = processes.start("stream", [sys.executable, "-c", STREAM])
+    stream = processes.start("stream", [sys.executable, PUBLISHERS, "stream"])
     (tmp_path / "a_file").write_text("")
     unwritable = tmp_path / "a_file" / "bag"
     node = recorder(processes, tmp_path, ("output_dir", unwritable), ("flush_interval", 0.2))
-    ros.wait(output_contains(processes, node, "cannot start recording"), "error at start-up", watch=[node])
+    ros.wait(
+        output_contains(processes, node, "cannot start recording"),
+        "error at start-up",
+        watch=[node],
+    )
     assert f"cannot create bag directory {unwritable}: Not a directory" in processes.log(node)
     answer = ros.call("/recorder_node/start")
     assert not answer.success and "Not a directory" in answer.message
@@ -303,7 +231,9 @@ def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_pat
     # The disk fills up: no byte more for this process.
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)
     resource.prlimit(node.pid, resource.RLIMIT_FSIZE, (mcap.stat().st_size, limit[1]))
-    ros.wait(output_contains(processes, node, "stopped: cannot write"), "write error", watch=[node])
+    ros.wait(
+        output_contains(processes, node, "stopped: cannot write"), "write error", watch=[node]
+    )
     resource.prlimit(node.pid, resource.RLIMIT_FSIZE, limit)
     answer = ros.call("/recorder_node/stop")
     assert not answer.success and f"cannot write {mcap}: File too large" in answer.message
@@ -312,7 +242,9 @@ def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_pat
     again = tmp_path / "again"
     ros.set_parameter("recorder_node", "output_dir", str(again))
     assert ros.call("/recorder_node/start").success
-    ros.wait(lambda: (again / "again_0.mcap").stat().st_size > 1000, "recording again", watch=[node])
+    ros.wait(
+        lambda: (again / "again_0.mcap").stat().st_size > 1000, "recording again", watch=[node]
+    )
     answer = ros.call("/recorder_node/stop")
     assert answer.success and answer.message.endswith(f"messages in {again}")
     assert BagReader(again).message_count > 0
@@ -320,14 +252,19 @@ def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_pat
 
 
 def test_use_sim_time_records_on_the_simulation_clock(tmp_path, processes, ros):
-    simulation = processes.start("simulation", [sys.executable, "-c", SIMULATION])
+    simulation = processes.start("simulation", [sys.executable, PUBLISHERS, "simulation"])
     bag = tmp_path / "simulated"
-    node = recorder(processes, tmp_path, ("output_dir", bag), ("use_sim_time", "true"), ("flush_interval", 0.2))
+    node = recorder(
+        processes, tmp_path, ("output_dir", bag), ("use_sim_time", "true"), ("flush_interval", 0.2)
+    )
     ros.wait(ros.subscribed("/joint_states"), "recorder subscribed", watch=[simulation, node])
-    ros.wait(lambda: (bag / "simulated_0.mcap").stat().st_size > 3000, "data on disk",
-             watch=[node])
+    ros.wait(
+        lambda: (bag / "simulated_0.mcap").stat().st_size > 3000, "data on disk", watch=[node]
+    )
     assert ros.call("/recorder_node/stop").success
     times = [m.log_time for m in BagReader(bag).messages()]
-    assert len(times) > 10 and 42e9 < times[0] < times[-1] < 200e9  # simulated seconds, not the epoch
+    assert (
+        len(times) > 10 and 42e9 < times[0] < times[-1] < 200e9
+    )  # simulated seconds, not the epoch
     step = (times[-1] - times[0]) / (len(times) - 1)
     assert 0.05e9 < step < 0.15e9, f"{step / 1e9:.3f} s of simulated time between 10 ms ticks"

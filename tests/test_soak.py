@@ -1,6 +1,7 @@
-"""The short variant of scripts/soak.py: one planner_node, many requests over DDS, 4 clients at once,
-time_limit honoured; no crash, no memory / thread / file-descriptor growth. (`python scripts/soak.py`
-runs the full 1000 requests.)"""
+"""The short variant of scripts/soak.py: one planner_node, many requests over DDS, 4 clients at
+once, time_limit honoured; no crash, no memory / thread / file-descriptor growth. (`python
+scripts/soak.py` runs the full 1000 requests.)"""
+
 import importlib.util
 from pathlib import Path
 
@@ -26,8 +27,16 @@ def planner(processes, ros_node):
 
 def test_short_soak_concurrency_and_time_limit(planner, processes):
     process, client = planner
-    report = soak.soak(process.pid, client, 60, clients=4, per_client=4, warmup=10, time_limit=0.5,
-                       alive=lambda: process.poll() is None)
+    report = soak.soak(
+        process.pid,
+        client,
+        60,
+        clients=4,
+        per_client=4,
+        warmup=10,
+        time_limit=0.5,
+        alive=lambda: process.poll() is None,
+    )
     print(soak.summary(report))
     assert not report["failures"], soak.summary(report) + "\n" + processes.log(process)[-3000:]
     assert report["answered"] == 60 and report["concurrent"]["answered"] == 16

@@ -1,5 +1,6 @@
 """Where the robot's description lives, and the names in it (no MuJoCo or ROS imports: the planner,
 the simulator and the offline tools all use it)."""
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -11,7 +12,7 @@ import yaml
 PACKAGE = "iiwa_needle_description"
 URDF_NAME = "iiwa7_needle.urdf"
 JOINT_NAMES = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
-START_POSE = "seed_start"   # the named pose a simulated robot starts in unless told otherwise
+START_POSE = "seed_start"  # the named pose a simulated robot starts in unless told otherwise
 
 
 class DescriptionError(ValueError):
@@ -23,6 +24,7 @@ def share_directory() -> Path:
     install: no AMENT_PREFIX_PATH)."""
     try:
         from ament_index_python.packages import get_package_share_directory
+
         return Path(get_package_share_directory(PACKAGE))
     except (ImportError, LookupError, OSError):
         return Path(__file__).resolve().parents[1]
@@ -30,7 +32,9 @@ def share_directory() -> Path:
 
 def _existing(path: Path, what: str) -> Path:
     if not path.exists():
-        raise FileNotFoundError(f"{what} not found at {path}: run `make setup` and `source scripts/env.sh`")
+        raise FileNotFoundError(
+            f"{what} not found at {path}: run `make setup` and `source scripts/env.sh`"
+        )
     return path
 
 
@@ -55,7 +59,9 @@ def named_poses() -> dict[str, np.ndarray]:
     for name, values in entries.items():
         q = np.asarray(values, dtype=float)
         if q.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q)):
-            raise DescriptionError(f"{path}: pose {name!r} must be {len(JOINT_NAMES)} finite angles [rad]")
+            raise DescriptionError(
+                f"{path}: pose {name!r} must be {len(JOINT_NAMES)} finite angles [rad]"
+            )
         q.setflags(write=False)
         poses[name] = q
     return poses

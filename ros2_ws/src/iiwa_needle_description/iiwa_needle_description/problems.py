@@ -1,11 +1,12 @@
-"""Planning problem files (problems/*.yaml) as written: the scene, the port's constraint fields, the
-checks, named start / goal / home configurations. The planner turns them into its Problem
+"""Planning problem files (problems/*.yaml) as written: the scene, the port's constraint fields,
+the checks, named start / goal / home configurations. The planner turns them into its Problem
 (rcm_planner.core.problem); the simulator draws their scene.
 
-A configuration is `{pose: <named pose>}` (config/poses.yaml), `{q: [7 rad]}` or `{raw_deg: [7 deg]}`
-(used as is); `raw_deg` next to `pose` or `q` keeps the seed's unprojected values for reference.
-`base: <problem>` takes every key the file does not give from that problem.
+A configuration is `{pose: <named pose>}` (config/poses.yaml), `{q: [7 rad]}` or `{raw_deg: [7
+deg]}` (used as is); `raw_deg` next to `pose` or `q` keeps the seed's unprojected values for
+reference. `base: <problem>` takes every key the file does not give from that problem.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,8 +20,19 @@ import yaml
 from .description import JOINT_NAMES, DescriptionError, named_pose, problems_directory
 from .scene import SceneError, Shape, parse_shapes
 
-KNOWN_KEYS = {"name", "base", "robot", "rcm", "checks", "start", "goal", "home", "goal_tolerance",
-              "max_iterations", "obstacles"}
+KNOWN_KEYS = {
+    "name",
+    "base",
+    "robot",
+    "rcm",
+    "checks",
+    "start",
+    "goal",
+    "home",
+    "goal_tolerance",
+    "max_iterations",
+    "obstacles",
+}
 
 
 class ProblemError(DescriptionError):
@@ -29,7 +41,7 @@ class ProblemError(DescriptionError):
 
 @dataclass(frozen=True)
 class Configuration:
-    q: np.ndarray                  # rad
+    q: np.ndarray  # rad
     raw: np.ndarray | None = None  # rad: the seed's value before projection onto its RCM, if given
 
 
@@ -37,12 +49,12 @@ class Configuration:
 class ProblemFile:
     name: str
     path: Path
-    rcm: dict                       # fields of the RCM constraint (m, rad)
-    checks: dict                    # which checks are on
+    rcm: dict  # fields of the RCM constraint (m, rad)
+    checks: dict  # which checks are on
     start: Configuration
     goal: Configuration
-    home: np.ndarray | None         # rad: the needle outside the body (insertions start here)
-    goal_tolerance: float           # rad, joint-space L2
+    home: np.ndarray | None  # rad: the needle outside the body (insertions start here)
+    goal_tolerance: float  # rad, joint-space L2
     max_iterations: int
     shapes: tuple[Shape, ...]
 
@@ -54,7 +66,9 @@ def problem_path(name_or_path: str | os.PathLike) -> Path:
         path = problems_directory() / f"{name_or_path}.yaml"
     if not path.is_file():
         known = ", ".join(available_problems()) or "none"
-        raise ProblemError(f"problem {str(name_or_path)!r} not found (looked for {path}; known: {known})")
+        raise ProblemError(
+            f"problem {str(name_or_path)!r} not found (looked for {path}; known: {known})"
+        )
     return path
 
 
@@ -68,7 +82,9 @@ def _angles(values, where: str, unit: str) -> np.ndarray:
     except (TypeError, ValueError):
         q = np.zeros(0)
     if q.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q)):
-        raise ProblemError(f"{where} must be {len(JOINT_NAMES)} finite joint angles [{unit}], got {values!r}")
+        raise ProblemError(
+            f"{where} must be {len(JOINT_NAMES)} finite joint angles [{unit}], got {values!r}"
+        )
     return q
 
 
@@ -77,14 +93,23 @@ def _configuration(section, where: str) -> Configuration:
         raise ProblemError(f"{where} needs 'pose' (a named pose), 'q' (rad) or 'raw_deg' (deg)")
     unknown = set(section) - {"pose", "q", "raw_deg"}
     if unknown or {"pose", "q"} <= set(section):
-        raise ProblemError(f"{where}: give one of 'pose' and 'q' (and optionally 'raw_deg'), got {sorted(section)}")
-    raw = np.radians(_angles(section["raw_deg"], f"{where}.raw_deg", "deg")) if "raw_deg" in section else None
+        raise ProblemError(
+            f"{where}: give one of 'pose' and 'q' (and optionally 'raw_deg'), "
+            f"got {sorted(section)}"
+        )
+    raw = (
+        np.radians(_angles(section["raw_deg"], f"{where}.raw_deg", "deg"))
+        if "raw_deg" in section
+        else None
+    )
     if "pose" in section:
         try:
             return Configuration(named_pose(str(section["pose"])), raw)
         except DescriptionError as error:
             raise ProblemError(f"{where}: {error}") from None
-    return Configuration(_angles(section["q"], f"{where}.q", "rad") if "q" in section else raw, raw)
+    return Configuration(
+        _angles(section["q"], f"{where}.q", "rad") if "q" in section else raw, raw
+    )
 
 
 def _mapping(data: dict, key: str, where: str) -> dict:
@@ -97,16 +122,22 @@ def _mapping(data: dict, key: str, where: str) -> dict:
 def _read(path: Path, bases: tuple[Path, ...] = ()) -> dict:
     """The file's keys over those of its `base` problem (and that one's base, ...)."""
     if path in bases:
-        raise ProblemError(f"{path}: its base problems form a cycle ({' -> '.join(p.stem for p in bases)})")
+        raise ProblemError(
+            f"{path}: its base problems form a cycle ({' -> '.join(p.stem for p in bases)})"
+        )
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as error:
         raise ProblemError(f"cannot read problem {path}: {' '.join(str(error).split())}") from None
     if not isinstance(data, dict):
-        raise ProblemError(f"{path}: expected a mapping (rcm, checks, start, goal, obstacles, ...)")
+        raise ProblemError(
+            f"{path}: expected a mapping (rcm, checks, start, goal, obstacles, ...)"
+        )
     unknown = set(data) - KNOWN_KEYS
     if unknown:
-        raise ProblemError(f"{path}: unknown keys {sorted(unknown)} (known: {', '.join(sorted(KNOWN_KEYS))})")
+        raise ProblemError(
+            f"{path}: unknown keys {sorted(unknown)} (known: {', '.join(sorted(KNOWN_KEYS))})"
+        )
     if "base" not in data:
         return data
     try:
@@ -134,12 +165,18 @@ def load_problem_file(name_or_path: str | os.PathLike) -> ProblemFile:
     if not (math.isfinite(goal_tolerance) and goal_tolerance > 0.0) or max_iterations < 1:
         raise ProblemError(f"{where}: goal_tolerance and max_iterations must be positive")
     home = _configuration(data["home"], f"{where}: home").q if "home" in data else None
-    return ProblemFile(name=str(data.get("name", path.stem)), path=path, rcm=_mapping(data, "rcm", where),
-                       checks=_mapping(data, "checks", where),
-                       start=_configuration(data.get("start"), f"{where}: start"),
-                       goal=_configuration(data.get("goal"), f"{where}: goal"), home=home,
-                       goal_tolerance=goal_tolerance, max_iterations=max_iterations,
-                       shapes=shapes)
+    return ProblemFile(
+        name=str(data.get("name", path.stem)),
+        path=path,
+        rcm=_mapping(data, "rcm", where),
+        checks=_mapping(data, "checks", where),
+        start=_configuration(data.get("start"), f"{where}: start"),
+        goal=_configuration(data.get("goal"), f"{where}: goal"),
+        home=home,
+        goal_tolerance=goal_tolerance,
+        max_iterations=max_iterations,
+        shapes=shapes,
+    )
 
 
 def load_scene(name_or_path: str | os.PathLike) -> tuple[Shape, ...]:

@@ -1,8 +1,9 @@
-"""The world around the robot: fixed shapes (table, patient body, obstacles) in the robot base frame.
+"""The world around the robot: fixed shapes (table, patient body, obstacles) in the robot base
+frame.
 
-One scene file feeds the planner's collision checks (rcm_planner.core.obstacles adds coal geometry to
-these shapes) and the simulator's picture of the world (mjcf.add_shapes), so both see the same scene.
-Format: a YAML file (a problem, problems/*.yaml) whose `obstacles` list holds entries like
+One scene file feeds the planner's collision checks (rcm_planner.core.obstacles adds coal geometry
+to these shapes) and the simulator's picture of the world (mjcf.add_shapes), so both see the same
+scene. Format: a YAML file (a problem, problems/*.yaml) whose `obstacles` list holds entries like
 
   - {name: table, type: box, center: [x, y, z], size: [lx, ly, lz], rpy: [r, p, y]}
   - {name: torso, type: ellipsoid, center: [...], radii: [rx, ry, rz], role: patient}
@@ -11,6 +12,7 @@ Format: a YAML file (a problem, problems/*.yaml) whose `obstacles` list holds en
 
 in metres and radians. `role: patient` marks the body the needle may enter, through the port only.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,7 +23,7 @@ import numpy as np
 
 KINDS = ("sphere", "box", "capsule", "ellipsoid")
 ROLES = ("obstacle", "patient")
-PATIENT_KINDS = ("box", "ellipsoid", "sphere")   # convex shapes with a closed-form line entry
+PATIENT_KINDS = ("box", "ellipsoid", "sphere")  # convex shapes with a closed-form line entry
 
 
 class SceneError(ValueError):
@@ -31,17 +33,88 @@ class SceneError(ValueError):
 def rpy_matrix(rpy) -> np.ndarray:
     """Rotation of fixed-axis roll, pitch, yaw (URDF convention): Rz(yaw) Ry(pitch) Rx(roll)."""
     roll, pitch, yaw = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), \
-        math.cos(yaw), math.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+FIELDS = {
+    "sphere": ("center", "radius"),
+    "box": ("center", "size", "rpy"),
+    "capsule": ("a", "b", "radius"),
+    "ellipsoid": ("center", "radii", "rpy"),
+}
+
+
+def _identity(values, index: int) -> tuple[str, str, str]:
+    """Name, kind and role of a shape entry, its fields known for its kind."""
+    if not isinstance(values, dict):
+        raise SceneError(f"obstacle {index} must be a mapping, got {values!r}")
+    kind = values.get("type")
+    name = str(values.get("name", f"obstacle_{index}"))
+    if kind not in KINDS:
+        raise SceneError(f"{name}: type must be one of {', '.join(KINDS)}, got {kind!r}")
+    unknown = set(values) - {"name", "type", "role", *FIELDS[kind]}
+    if unknown:
+        raise SceneError(f"{name}: unknown fields for a {kind}: {sorted(unknown)}")
+    role = values.get("role", "obstacle")
+    if role not in ROLES:
+        raise SceneError(f"{name}.role must be one of {', '.join(ROLES)}, got {role!r}")
+    if role == "patient" and kind not in PATIENT_KINDS:
+        raise SceneError(
+            f"{name}: a patient body must be a {', '.join(PATIENT_KINDS)}, got {kind}"
+        )
+    return name, kind, role
+
+
+class _Fields:
+    """The numeric fields of one shape entry, checked as they are read."""
+
+    def __init__(self, values: dict, name: str, kind: str):
+        self.values, self.name, self.kind = values, name, kind
+
+    def vector(self, key: str, positive: bool = False) -> np.ndarray:
+        if key not in self.values:
+            raise SceneError(f"{self.name}: {self.kind} needs '{key}'")
+        try:
+            array = np.asarray(self.values[key], dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            array = np.zeros(0)
+        if array.shape != (3,) or not np.all(np.isfinite(array)):
+            raise SceneError(f"{self.name}.{key} must be 3 finite numbers, got {self.values[key]}")
+        if positive and np.any(array <= 0):
+            raise SceneError(f"{self.name}.{key} must be positive, got {array.tolist()}")
+        return array
+
+    def positive(self, key: str) -> float:
+        try:
+            value = float(self.values.get(key, 0.0))
+        except (TypeError, ValueError):
+            value = math.nan
+        if not value > 0.0 or not math.isfinite(value):
+            raise SceneError(
+                f"{self.name}.{key} must be a positive number, got {self.values.get(key)}"
+            )
+        return value
 
 
 @dataclass(frozen=True)
 class Shape:
     """kind: sphere (center, radius) | box (center, size = full edge lengths, rpy) |
     capsule (a, b, radius) | ellipsoid (center, radii = semi-axes, rpy). Base frame, SI units."""
+
     name: str
     kind: str
     center: np.ndarray = None
@@ -55,54 +128,44 @@ class Shape:
 
     @classmethod
     def from_dict(cls, values: dict, index: int = 0):
-        if not isinstance(values, dict):
-            raise SceneError(f"obstacle {index} must be a mapping, got {values!r}")
-        kind = values.get("type")
-        name = str(values.get("name", f"obstacle_{index}"))
-        known = {"name", "type", "role", *{"sphere": ("center", "radius"), "box": ("center", "size", "rpy"),
-                                          "capsule": ("a", "b", "radius"),
-                                          "ellipsoid": ("center", "radii", "rpy")}.get(kind, ())}
-        if kind not in KINDS:
-            raise SceneError(f"{name}: type must be one of {', '.join(KINDS)}, got {kind!r}")
-        unknown = set(values) - known
-        if unknown:
-            raise SceneError(f"{name}: unknown fields for a {kind}: {sorted(unknown)}")
-        role = values.get("role", "obstacle")
-        if role not in ROLES:
-            raise SceneError(f"{name}.role must be one of {', '.join(ROLES)}, got {role!r}")
-        if role == "patient" and kind not in PATIENT_KINDS:
-            raise SceneError(f"{name}: a patient body must be a {', '.join(PATIENT_KINDS)}, got {kind}")
-
-        def vec(key, positive=False):
-            if key not in values:
-                raise SceneError(f"{name}: {kind} needs '{key}'")
-            try:
-                array = np.asarray(values[key], dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                array = np.zeros(0)
-            if array.shape != (3,) or not np.all(np.isfinite(array)):
-                raise SceneError(f"{name}.{key} must be 3 finite numbers, got {values[key]}")
-            if positive and np.any(array <= 0):
-                raise SceneError(f"{name}.{key} must be positive, got {array.tolist()}")
-            return array
-
-        def positive(key):
-            try:
-                value = float(values.get(key, 0.0))
-            except (TypeError, ValueError):
-                value = math.nan
-            if not value > 0.0 or not math.isfinite(value):
-                raise SceneError(f"{name}.{key} must be a positive number, got {values.get(key)}")
-            return value
-
-        rpy = vec("rpy") if "rpy" in values else np.zeros(3)
+        """One entry of an `obstacles` list (raises SceneError naming the shape and the field)."""
+        name, kind, role = _identity(values, index)
+        fields = _Fields(values, name, kind)
+        rpy = fields.vector("rpy") if "rpy" in values else np.zeros(3)
         if kind == "sphere":
-            return cls(name, kind, center=vec("center"), radius=positive("radius"), role=role)
+            return cls(
+                name,
+                kind,
+                center=fields.vector("center"),
+                radius=fields.positive("radius"),
+                role=role,
+            )
         if kind == "box":
-            return cls(name, kind, center=vec("center"), size=vec("size", True), rpy=rpy, role=role)
+            return cls(
+                name,
+                kind,
+                center=fields.vector("center"),
+                size=fields.vector("size", True),
+                rpy=rpy,
+                role=role,
+            )
         if kind == "ellipsoid":
-            return cls(name, kind, center=vec("center"), radii=vec("radii", True), rpy=rpy, role=role)
-        return cls(name, kind, a=vec("a"), b=vec("b"), radius=positive("radius"), role=role)
+            return cls(
+                name,
+                kind,
+                center=fields.vector("center"),
+                radii=fields.vector("radii", True),
+                rpy=rpy,
+                role=role,
+            )
+        return cls(
+            name,
+            kind,
+            a=fields.vector("a"),
+            b=fields.vector("b"),
+            radius=fields.positive("radius"),
+            role=role,
+        )
 
     @cached_property
     def rotation(self) -> np.ndarray:
@@ -155,5 +218,7 @@ def parse_shapes(entries, where: str = "scene") -> tuple[Shape, ...]:
 
 
 # The one colour of each role, for the simulator's pictures and the planner's markers alike.
-ROLE_RGBA = {"patient": (0.93, 0.72, 0.62, 0.55),    # skin, translucent so that the needle inside shows
-             "obstacle": (0.55, 0.6, 0.65, 1.0)}
+ROLE_RGBA = {
+    "patient": (0.93, 0.72, 0.62, 0.55),  # skin, translucent so that the needle inside shows
+    "obstacle": (0.55, 0.6, 0.65, 1.0),
+}

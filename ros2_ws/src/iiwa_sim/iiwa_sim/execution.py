@@ -2,10 +2,11 @@
 rcm_msgs/action/ExecuteTrajectory at /iiwa/execute_trajectory and, where control_msgs is installed
 (a full ROS 2 install), control_msgs/action/FollowJointTrajectory at /iiwa/follow_joint_trajectory.
 
-Every goal is validated (an invalid one ends at once with the reason), numbered like the topic goals,
-handed to the physics and followed to its end: feedback every FEEDBACK_PERIOD, a cancel request
-brings the arm to rest smoothly along the trajectory, a newer goal of any kind preempts it.
+Every goal is validated (an invalid one ends at once with the reason), numbered like the topic
+goals, handed to the physics and followed to its end: feedback every FEEDBACK_PERIOD, a cancel
+request brings the arm to rest smoothly along the trajectory, a newer goal of any kind preempts it.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,15 +15,15 @@ import threading
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rcm_msgs.action import ExecuteTrajectory
 
 from iiwa_needle_description import JOINT_NAMES
+from rcm_msgs.action import ExecuteTrajectory
 
 from .physics import GoalState, Snapshot
 from .trajectory import GoalError
 
-FEEDBACK_PERIOD = 0.1        # s
-CANCEL_DECELERATION = 2.0    # rad/s^2 of the fastest joint: the planner's acceleration limit
+FEEDBACK_PERIOD = 0.1  # s
+CANCEL_DECELERATION = 2.0  # rad/s^2 of the fastest joint: the planner's acceleration limit
 TERMINAL = (GoalState.SUCCEEDED, GoalState.PREEMPTED, GoalState.CANCELED)
 
 
@@ -61,12 +62,18 @@ class Outcomes:
 
 
 class ExecuteTrajectoryMessages:
-    """rcm_msgs/action/ExecuteTrajectory: the port in the goal, the live RCM error in the feedback."""
+    """rcm_msgs/action/ExecuteTrajectory: the port in the goal, the live RCM error in the
+    feedback."""
+
     action = ExecuteTrajectory
     name = "/iiwa/execute_trajectory"
-    codes = {"succeeded": ExecuteTrajectory.Result.SUCCESSFUL, "invalid": ExecuteTrajectory.Result.INVALID_GOAL,
-             "preempted": ExecuteTrajectory.Result.PREEMPTED, "canceled": ExecuteTrajectory.Result.CANCELED,
-             "aborted": ExecuteTrajectory.Result.ABORTED}
+    codes = {
+        "succeeded": ExecuteTrajectory.Result.SUCCESSFUL,
+        "invalid": ExecuteTrajectory.Result.INVALID_GOAL,
+        "preempted": ExecuteTrajectory.Result.PREEMPTED,
+        "canceled": ExecuteTrajectory.Result.CANCELED,
+        "aborted": ExecuteTrajectory.Result.ABORTED,
+    }
 
     @staticmethod
     def rcm_point(goal) -> np.ndarray | None:
@@ -81,16 +88,24 @@ class ExecuteTrajectoryMessages:
     def feedback(goal_id: int, snapshot: Snapshot, point: np.ndarray | None):
         duration = snapshot.goal_duration
         return ExecuteTrajectory.Feedback(
-            goal_id=goal_id, time_from_start=max(0.0, snapshot.goal_time),
+            goal_id=goal_id,
+            time_from_start=max(0.0, snapshot.goal_time),
             progress=min(1.0, max(0.0, snapshot.goal_time / duration)) if duration > 0 else 1.0,
             positions=snapshot.positions.tolist(),
-            rcm_error=math.nan if point is None else segment_distance(point, snapshot.tool_base, snapshot.tip))
+            rcm_error=math.nan
+            if point is None
+            else segment_distance(point, snapshot.tool_base, snapshot.tip),
+        )
 
     @classmethod
     def result(cls, outcome: str, message: str, goal_id: int, snapshot: Snapshot):
-        return ExecuteTrajectory.Result(error_code=cls.codes[outcome], message=message, goal_id=goal_id,
-                                        final_positions=snapshot.positions.tolist(),
-                                        final_time_from_start=max(0.0, snapshot.goal_time))
+        return ExecuteTrajectory.Result(
+            error_code=cls.codes[outcome],
+            message=message,
+            goal_id=goal_id,
+            final_positions=snapshot.positions.tolist(),
+            final_time_from_start=max(0.0, snapshot.goal_time),
+        )
 
 
 class ExecutionServer:
@@ -99,10 +114,15 @@ class ExecutionServer:
     def __init__(self, node, messages, outcomes: Outcomes):
         self._node, self._messages, self._outcomes = node, messages, outcomes
         self.name = messages.name
-        self._server = ActionServer(node, messages.action, messages.name, execute_callback=self._execute,
-                                    goal_callback=lambda _: GoalResponse.ACCEPT,
-                                    cancel_callback=lambda _: CancelResponse.ACCEPT,
-                                    callback_group=ReentrantCallbackGroup())
+        self._server = ActionServer(
+            node,
+            messages.action,
+            messages.name,
+            execute_callback=self._execute,
+            goal_callback=lambda _: GoalResponse.ACCEPT,
+            cancel_callback=lambda _: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup(),
+        )
 
     def destroy(self) -> None:
         self._server.destroy()
@@ -123,11 +143,18 @@ class ExecutionServer:
         end = self._follow(goal_handle, goal_id, point)
         if end is None:
             goal_handle.abort()
-            return messages.result("aborted", "the simulator stopped before the end", goal_id, node.latest())
+            return messages.result(
+                "aborted", "the simulator stopped before the end", goal_id, node.latest()
+            )
         state, reason, snapshot = end
-        outcome = {GoalState.SUCCEEDED: "succeeded", GoalState.CANCELED: "canceled",
-                   GoalState.PREEMPTED: "preempted"}[state]
-        {"succeeded": goal_handle.succeed, "canceled": goal_handle.canceled}.get(outcome, goal_handle.abort)()
+        outcome = {
+            GoalState.SUCCEEDED: "succeeded",
+            GoalState.CANCELED: "canceled",
+            GoalState.PREEMPTED: "preempted",
+        }[state]
+        {"succeeded": goal_handle.succeed, "canceled": goal_handle.canceled}.get(
+            outcome, goal_handle.abort
+        )()
         return messages.result(outcome, reason, goal_id, snapshot)
 
     def _follow(self, goal_handle, goal_id: int, point):
@@ -159,11 +186,13 @@ def follow_joint_trajectory_messages():
     class FollowJointTrajectoryMessages:
         action = FollowJointTrajectory
         name = "/iiwa/follow_joint_trajectory"
-        codes = {"succeeded": FollowJointTrajectory.Result.SUCCESSFUL,
-                 "invalid": FollowJointTrajectory.Result.INVALID_GOAL,
-                 "preempted": FollowJointTrajectory.Result.SUCCESSFUL,   # aborted; the string says why
-                 "canceled": FollowJointTrajectory.Result.SUCCESSFUL,
-                 "aborted": FollowJointTrajectory.Result.SUCCESSFUL}
+        codes = {
+            "succeeded": FollowJointTrajectory.Result.SUCCESSFUL,
+            "invalid": FollowJointTrajectory.Result.INVALID_GOAL,
+            "preempted": FollowJointTrajectory.Result.SUCCESSFUL,  # aborted; the string says why
+            "canceled": FollowJointTrajectory.Result.SUCCESSFUL,
+            "aborted": FollowJointTrajectory.Result.SUCCESSFUL,
+        }
 
         @staticmethod
         def rcm_point(goal):
@@ -173,13 +202,18 @@ def follow_joint_trajectory_messages():
         def feedback(goal_id: int, snapshot: Snapshot, point):
             feedback = FollowJointTrajectory.Feedback(joint_names=list(JOINT_NAMES))
             feedback.desired = JointTrajectoryPoint(positions=snapshot.commanded.tolist())
-            feedback.actual = JointTrajectoryPoint(positions=snapshot.positions.tolist(),
-                                                   velocities=snapshot.velocities.tolist())
-            feedback.error = JointTrajectoryPoint(positions=(snapshot.commanded - snapshot.positions).tolist())
+            feedback.actual = JointTrajectoryPoint(
+                positions=snapshot.positions.tolist(), velocities=snapshot.velocities.tolist()
+            )
+            feedback.error = JointTrajectoryPoint(
+                positions=(snapshot.commanded - snapshot.positions).tolist()
+            )
             return feedback
 
         @classmethod
         def result(cls, outcome: str, message: str, goal_id: int, snapshot: Snapshot):
-            return FollowJointTrajectory.Result(error_code=cls.codes[outcome], error_string=f"{outcome}: {message}")
+            return FollowJointTrajectory.Result(
+                error_code=cls.codes[outcome], error_string=f"{outcome}: {message}"
+            )
 
     return FollowJointTrajectoryMessages

@@ -1,10 +1,12 @@
-"""The simulated arm without ROS: MuJoCo stepped in a thread of its own, each joint's position servo
-tracking the current goal's reference (iiwa_sim.trajectory.Reference), goals taken up between steps.
+"""The simulated arm without ROS: MuJoCo stepped in a thread of its own, each joint's position
+servo tracking the current goal's reference (iiwa_sim.trajectory.Reference), goals taken up between
+steps.
 
 Callbacks run in the physics thread: `on_state(Snapshot)` every `publish_every` steps, and
 `on_status(goal_id, GoalState, reason, sim_time)` whenever a goal starts (sim_time: when its
 reference starts) or ends.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -22,12 +24,13 @@ from iiwa_needle_description import JOINT_NAMES, mjcf
 from .trajectory import Reference, Stopping, Trajectory
 
 GOAL_TOLERANCE = 1e-4  # rad: every joint this close to the reference's end = the goal is done
-MAX_LAG = 0.5          # s: the physics catches up after shorter stalls, skips longer ones (suspend)
-FAR_AHEAD = 60.0       # s: a trajectory starting this much later likely has a stamp in another clock
+MAX_LAG = 0.5  # s: the physics catches up after shorter stalls, skips longer ones (suspend)
+FAR_AHEAD = 60.0  # s: a trajectory starting this much later likely has a stamp in another clock
 
 
 class GoalState(IntEnum):
     """The same numbers as rcm_msgs/msg/TrajectoryStatus."""
+
     IDLE = 0
     EXECUTING = 1
     SUCCEEDED = 2
@@ -40,29 +43,39 @@ class GoalState(IntEnum):
 class Goal:
     id: int
     target: Trajectory | np.ndarray  # a trajectory, or the positions of a position command
-    start: float | None              # sim time [s] to start at; None = when the physics takes it up
+    start: float | None  # sim time [s] to start at; None = when the physics takes it up
 
 
 @dataclass(frozen=True)
 class Snapshot:
     """The measured state after a physics step."""
-    time: float                  # sim time [s]
-    positions: np.ndarray        # rad, JOINT_NAMES order
-    velocities: np.ndarray       # rad/s
-    efforts: np.ndarray          # Nm, servo torques (gravity is compensated apart)
-    tool_base: np.ndarray        # m, base frame
-    tip: np.ndarray              # m, base frame
-    commanded: np.ndarray        # rad: the servo's reference position
-    goal_id: int | None          # the goal being executed, None when done
-    goal_time: float             # s since that goal's reference started
-    goal_duration: float         # s, its reference's duration
+
+    time: float  # sim time [s]
+    positions: np.ndarray  # rad, JOINT_NAMES order
+    velocities: np.ndarray  # rad/s
+    efforts: np.ndarray  # Nm, servo torques (gravity is compensated apart)
+    tool_base: np.ndarray  # m, base frame
+    tip: np.ndarray  # m, base frame
+    commanded: np.ndarray  # rad: the servo's reference position
+    goal_id: int | None  # the goal being executed, None when done
+    goal_time: float  # s since that goal's reference started
+    goal_duration: float  # s, its reference's duration
 
 
 class Physics:
     """Owns the MuJoCo model and data; thread-safe `submit` and `cancel` of goals."""
 
-    def __init__(self, model: mujoco.MjModel, q0: np.ndarray, *, publish_every: int, real_time_factor: float,
-                 on_state, on_status, logger):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        q0: np.ndarray,
+        *,
+        publish_every: int,
+        real_time_factor: float,
+        on_state,
+        on_status,
+        logger,
+    ):
         self.model, self.data = model, mujoco.MjData(model)
         joints = [model.joint(name).id for name in JOINT_NAMES]
         self._qpos, self._qvel = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -70,8 +83,10 @@ class Physics:
         self.lower, self.upper = model.jnt_range[joints].T.copy()
         # ctrl = q_ref + kv / kp * v_ref turns the position actuator's kp (ctrl - q) - kv qdot into
         # kp (q_ref - q) + kv (v_ref - qdot): without it the servo would lag kv / kp * velocity.
-        self._feed_forward = (-model.actuator_biasprm[self._actuators, 2]
-                              / model.actuator_gainprm[self._actuators, 0])
+        self._feed_forward = (
+            -model.actuator_biasprm[self._actuators, 2]
+            / model.actuator_gainprm[self._actuators, 0]
+        )
         self._sites = model.site(mjcf.TOOL_BASE_SITE).id, model.site(mjcf.TIP_SITE).id
         self.data.qpos[self._qpos] = q0
         self.data.ctrl[self._actuators] = q0
@@ -80,16 +95,16 @@ class Physics:
         self._on_state, self._on_status, self._log = on_state, on_status, logger
         # Owned by the physics thread: the reference it tracks, since when, and for which goal.
         self._reference, self._reference_start, self._goal_id = Reference.hold(q0), 0.0, None
-        self._lock = threading.Lock()   # goals and cancellations not yet taken up
+        self._lock = threading.Lock()  # goals and cancellations not yet taken up
         self._pending: list[Goal] = []
-        self._cancel: dict[int, float] = {}   # goal id -> deceleration [rad/s^2]
+        self._cancel: dict[int, float] = {}  # goal id -> deceleration [rad/s^2]
         self.failed = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="physics")
 
     @property
     def time(self) -> float:
-        return self.data.time   # a float read: safe across threads
+        return self.data.time  # a float read: safe across threads
 
     def start(self) -> None:
         self._thread.start()
@@ -113,7 +128,7 @@ class Physics:
             self._simulate()
         except Exception:  # noqa: BLE001: whatever it is, the simulator must not go on without physics
             if self._stop.is_set():
-                return   # shutting down: a callback's publisher may be gone already
+                return  # shutting down: a callback's publisher may be gone already
             self._log.fatal(f"physics thread failed:\n{traceback.format_exc()}")
             self.failed = True
             self._stop.set()
@@ -143,17 +158,29 @@ class Physics:
         elif ahead < -MAX_LAG:
             # Too slow a machine or a long stall: go on from here rather than race ahead.
             wall_start -= ahead
-            self._log.warning(f"physics fell {-ahead:.2f} s behind real_time_factor {self.real_time_factor:g} "
-                              "(machine busy or too slow); going on from here", throttle_duration_sec=5.0)
+            self._log.warning(
+                f"physics fell {-ahead:.2f} s behind real_time_factor "
+                f"{self.real_time_factor:g} "
+                "(machine busy or too slow); going on from here",
+                throttle_duration_sec=5.0,
+            )
         return wall_start
 
     def snapshot(self) -> Snapshot:
         data = self.data
         since = data.time - self._reference_start
-        return Snapshot(data.time, data.qpos[self._qpos].copy(), data.qvel[self._qvel].copy(),
-                        data.actuator_force[self._actuators].copy(), data.site_xpos[self._sites[0]].copy(),
-                        data.site_xpos[self._sites[1]].copy(), self._reference.sample(since)[0].copy(),
-                        self._goal_id, since, self._reference.duration)
+        return Snapshot(
+            data.time,
+            data.qpos[self._qpos].copy(),
+            data.qvel[self._qvel].copy(),
+            data.actuator_force[self._actuators].copy(),
+            data.site_xpos[self._sites[0]].copy(),
+            data.site_xpos[self._sites[1]].copy(),
+            self._reference.sample(since)[0].copy(),
+            self._goal_id,
+            since,
+            self._reference.duration,
+        )
 
     def _take_goals(self) -> None:
         with self._lock:
@@ -171,12 +198,18 @@ class Physics:
             reference = Reference(goal.target, commanded)
             start = now if goal.start is None else max(now, goal.start)
             points = len(goal.target.times)
-            what = (f"trajectory of {points} point{'s' * (points != 1)} over {reference.duration:.6g} s "
-                    f"from sim time {start:.6f} s")
+            what = (
+                f"trajectory of {points} point{'s' * (points != 1)} over "
+                f"{reference.duration:.6g} s "
+                f"from sim time {start:.6f} s"
+            )
             self._log.info(f"goal {goal.id}: {what}")
             if start - now > FAR_AHEAD:
-                self._log.warning(f"goal {goal.id} starts in {start - now:.3g} s: is its header.stamp in the "
-                                  "simulator's clock?")
+                self._log.warning(
+                    f"goal {goal.id} starts in {start - now:.3g} s: is its "
+                    "header.stamp in the "
+                    "simulator's clock?"
+                )
         else:  # may stream at a high rate: no log
             reference, start, what = Reference.hold(goal.target), now, "position command"
         if self._goal_id is not None:
@@ -187,19 +220,33 @@ class Physics:
     def _start_stopping(self, deceleration: float) -> None:
         elapsed = self.data.time - self._reference_start
         self._reference = Stopping(self._reference, max(0.0, elapsed), deceleration)
-        self._log.info(f"goal {self._goal_id}: canceled {elapsed:.3f} s in; stopping within "
-                       f"{self._reference.duration - elapsed:.3f} s along the trajectory")
+        self._log.info(
+            f"goal {self._goal_id}: canceled {elapsed:.3f} s in; stopping within "
+            f"{self._reference.duration - elapsed:.3f} s along the trajectory"
+        )
 
     def _check_goal(self) -> None:
-        if self._goal_id is None or self.data.time - self._reference_start < self._reference.duration:
+        if (
+            self._goal_id is None
+            or self.data.time - self._reference_start < self._reference.duration
+        ):
             return
         error = np.abs(self.data.qpos[self._qpos] - self._reference.final).max()
         if error > GOAL_TOLERANCE:
             return
         if isinstance(self._reference, Stopping):
-            state, reason = GoalState.CANCELED, (f"stopped {self._reference.halted_at:.3f} s into the trajectory "
-                                                 f"of {self._reference.planned_duration:.3f} s")
+            state, reason = (
+                GoalState.CANCELED,
+                (
+                    f"stopped {self._reference.halted_at:.3f} s "
+                    "into the trajectory "
+                    f"of {self._reference.planned_duration:.3f} s"
+                ),
+            )
         else:
-            state, reason = GoalState.SUCCEEDED, f"reached the last point, max joint error {error:.1e} rad"
+            state, reason = (
+                GoalState.SUCCEEDED,
+                f"reached the last point, max joint error {error:.1e} rad",
+            )
         self._on_status(self._goal_id, state, reason, self.data.time)
         self._goal_id = None

@@ -14,27 +14,29 @@ Publishes
   /robot_description (std_msgs/String; reliable, transient local, depth 1): the URDF, once.
   /iiwa/trajectory_status (rcm_msgs/TrajectoryStatus; reliable, transient local, depth 1): every
       goal's state changes (executing, succeeded, preempted, rejected with the reason, canceled).
-  /iiwa/active_trajectory (trajectory_msgs/JointTrajectory; reliable, transient local, depth 1): each
-      trajectory as it starts executing (from a topic or an action), header.stamp = its start time
-      in the joint states' clock: what recorded bags compare the measured motion with.
+  /iiwa/active_trajectory (trajectory_msgs/JointTrajectory; reliable, transient local, depth 1):
+      each trajectory as it starts executing (from a topic or an action), header.stamp = its start
+      time in the joint states' clock: what recorded bags compare the measured motion with.
 
 Actions (iiwa_sim.execution)
-  /iiwa/execute_trajectory (rcm_msgs/action/ExecuteTrajectory): a trajectory with feedback (progress,
-      measured positions, live RCM error for a given port) and a result code; cancel stops the arm
-      smoothly along the trajectory. /iiwa/follow_joint_trajectory (control_msgs/action/
-      FollowJointTrajectory) too where control_msgs is installed.
+  /iiwa/execute_trajectory (rcm_msgs/action/ExecuteTrajectory): a trajectory with feedback
+      (progress, measured positions, live RCM error for a given port) and a result code; cancel
+      stops the arm smoothly along the trajectory. /iiwa/follow_joint_trajectory
+      (control_msgs/action/FollowJointTrajectory) too where control_msgs is installed.
 
 Subscribes
   /iiwa/joint_trajectory (trajectory_msgs/JointTrajectory), as ros2_control's
-      joint_trajectory_controller: the joint names in any order, but exactly iiwa_joint_1..7; positions
-      within the joint limits; velocities (optional) are fed forward. Starts at header.stamp (sim time
-      with publish_clock, else wall-clock time; zero or past = when received; with wall stamps and
-      real_time_factor 0 always when received), from the position commanded then if the first point
-      is after time 0; holds the last point. Replaces the current goal.
+      joint_trajectory_controller: the joint names in any order, but exactly iiwa_joint_1..7;
+      positions within the joint limits; velocities (optional) are fed forward. Starts at
+      header.stamp (sim time with publish_clock, else wall-clock time; zero or past = when
+      received; with wall stamps and real_time_factor 0 always when received), from the position
+      commanded then if the first point is after time 0; holds the last point. Replaces the current
+      goal.
   /iiwa/joint_position_command (std_msgs/Float64MultiArray): 7 positions [rad], iiwa_joint_1..7,
-      held from now on (a step: large ones saturate the URDF torque limits). Replaces the current goal.
-  Goals of every kind are numbered 1, 2, ... as they arrive; invalid ones are rejected with a warning
-  and a "rejected" status (an action goal also ends with the reason).
+      held from now on (a step: large ones saturate the URDF torque limits). Replaces the current
+      goal.
+  Goals of every kind are numbered 1, 2, ... as they arrive; invalid ones are rejected with a
+  warning and a "rejected" status (an action goal also ends with the reason).
 
 Parameters (read-only; `ros2 param describe` shows each one's default and meaning)
   physics_rate [Hz], publish_rate [Hz] (rounded to whole physics steps),
@@ -46,6 +48,7 @@ Parameters (read-only; `ros2 param describe` shows each one's default and meanin
       planner's problem; "" = none.
 SIGINT and SIGTERM (any number of them) stop it cleanly.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -57,8 +60,6 @@ import threading
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from iiwa_needle_description import (JOINT_NAMES, START_POSE, DescriptionError, load_scene, mjcf, named_pose,
-                                     urdf_path)
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import MultiThreadedExecutor
@@ -66,29 +67,53 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rcm_msgs.msg import TrajectoryStatus
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
-from .execution import ExecuteTrajectoryMessages, ExecutionServer, Outcomes, follow_joint_trajectory_messages
+from iiwa_needle_description import (
+    JOINT_NAMES,
+    START_POSE,
+    DescriptionError,
+    load_scene,
+    mjcf,
+    named_pose,
+    urdf_path,
+)
+from rcm_msgs.msg import TrajectoryStatus
+
+from .execution import (
+    ExecuteTrajectoryMessages,
+    ExecutionServer,
+    Outcomes,
+    follow_joint_trajectory_messages,
+)
 from .physics import Goal, GoalState, Physics, Snapshot
 from .trajectory import GoalError, Trajectory, check_positions, check_trajectory
 
 PARAMETERS = {  # name: (default, description); a type instead of a default: unset unless given
     "physics_rate": (1000.0, "physics steps per second of sim time [Hz]"),
     "publish_rate": (100.0, "joint states (and clock messages) per second of sim time [Hz]"),
-    "initial_pose": (START_POSE, "named pose at start-up (iiwa_needle_description config/poses.yaml)"),
-    "initial_positions": (Parameter.Type.DOUBLE_ARRAY,
-                          "joint positions at start-up, iiwa_joint_1..7 [rad] (instead of initial_pose)"),
+    "initial_pose": (
+        START_POSE,
+        "named pose at start-up (iiwa_needle_description config/poses.yaml)",
+    ),
+    "initial_positions": (
+        Parameter.Type.DOUBLE_ARRAY,
+        "joint positions at start-up, iiwa_joint_1..7 [rad] (instead of initial_pose)",
+    ),
     "real_time_factor": (1.0, "sim time per wall-clock time; 0 = as fast as possible"),
     "publish_clock": (False, "publish /clock and stamp joint states with sim time"),
-    "problem": ("", "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none"),
+    "problem": (
+        "",
+        "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none",
+    ),
 }
-SPIN_TIMEOUT = 0.1     # s: the longest the executor waits before it checks for a stop
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SPIN_TIMEOUT = 0.1  # s: the longest the executor waits before it checks for a stop
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def sim_time_msg(seconds: float) -> Time:
@@ -100,43 +125,63 @@ def _publish_every(physics_rate: float, publish_rate: float, logger) -> int:
     if not (math.isfinite(physics_rate) and physics_rate > 0.0):
         raise ValueError(f"physics_rate must be a positive rate in Hz, not {physics_rate}")
     if not 0.0 < publish_rate <= physics_rate:
-        raise ValueError(f"publish_rate must be in (0, physics_rate = {physics_rate}] Hz, not {publish_rate}")
+        raise ValueError(
+            f"publish_rate must be in (0, physics_rate = {physics_rate}] Hz, not {publish_rate}"
+        )
     steps = max(1, round(physics_rate / publish_rate))
     if not math.isclose(steps * publish_rate, physics_rate, rel_tol=1e-9):
-        logger.warning(f"publish_rate {publish_rate} Hz is not physics_rate / an integer: publishing every "
-                       f"{steps} steps ({physics_rate / steps:.6g} Hz)")
+        logger.warning(
+            f"publish_rate {publish_rate} Hz is not physics_rate / an integer: "
+            "publishing every "
+            f"{steps} steps ({physics_rate / steps:.6g} Hz)"
+        )
     return steps
 
 
 class SimNode(Node):
-
     def __init__(self):
         super().__init__("sim_node")
         value = self._declare_parameters()
         self._rtf, self._publish_clock = value["real_time_factor"], value["publish_clock"]
         if not (math.isfinite(self._rtf) and self._rtf >= 0.0):
-            raise ValueError(f"real_time_factor must be >= 0 (0 = as fast as possible), not {self._rtf}")
-        publish_every = _publish_every(value["physics_rate"], value["publish_rate"], self.get_logger())
+            raise ValueError(
+                f"real_time_factor must be >= 0 (0 = as fast as possible), not {self._rtf}"
+            )
+        publish_every = _publish_every(
+            value["physics_rate"], value["publish_rate"], self.get_logger()
+        )
         spec = mjcf.build_spec(urdf_path(), timestep=1.0 / value["physics_rate"])
-        mjcf.add_shapes(spec, self._load_scene(value["problem"]))   # world geoms only: ids unchanged
-        self.physics = Physics(spec.compile(), self._initial_positions(value["initial_pose"],
-                                                                       value["initial_positions"], spec),
-                               publish_every=publish_every, real_time_factor=self._rtf,
-                               on_state=self._on_state, on_status=self._on_status, logger=self.get_logger())
+        mjcf.add_shapes(
+            spec, self._load_scene(value["problem"])
+        )  # world geoms only: ids unchanged
+        self.physics = Physics(
+            spec.compile(),
+            self._initial_positions(value["initial_pose"], value["initial_positions"], spec),
+            publish_every=publish_every,
+            real_time_factor=self._rtf,
+            on_state=self._on_state,
+            on_status=self._on_status,
+            logger=self.get_logger(),
+        )
         self._latest: Snapshot = self.physics.snapshot()
         self._goal_ids, self._ids_lock = itertools.count(1), threading.Lock()
-        self._submitted: dict[int, JointTrajectory] = {}   # trajectory goals not yet started
+        self._submitted: dict[int, JointTrajectory] = {}  # trajectory goals not yet started
         self.running = True
         self._create_interfaces()
         self.get_logger().info(
-            f"simulating {urdf_path().name} at {value['physics_rate']:g} Hz, real_time_factor {self._rtf:g}, "
-            f"joint states every {publish_every} steps, /clock {'on' if self._publish_clock else 'off'}, "
-            f"actions: {', '.join(server.name for server in self._servers)}")
+            f"simulating {urdf_path().name} at {value['physics_rate']:g} Hz, real_time_factor "
+            f"{self._rtf:g}, "
+            f"joint states every {publish_every} steps, /clock "
+            f"{'on' if self._publish_clock else 'off'}, "
+            f"actions: {', '.join(server.name for server in self._servers)}"
+        )
 
     def _declare_parameters(self) -> dict:
         values = {}
         for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=True))
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=description, read_only=True)
+            )
             try:
                 values[name] = self.get_parameter(name).value
             except ParameterUninitializedException:
@@ -168,17 +213,31 @@ class SimNode(Node):
 
     def _create_interfaces(self) -> None:
         self._joint_state_pub = self.create_publisher(JointState, "/joint_states", 10)
-        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if self._publish_clock else None
-        self._status_pub = self.create_publisher(TrajectoryStatus, "/iiwa/trajectory_status", LATCHED)
-        self._active_pub = self.create_publisher(JointTrajectory, "/iiwa/active_trajectory", LATCHED)
+        self._clock_pub = (
+            self.create_publisher(Clock, "/clock", 10) if self._publish_clock else None
+        )
+        self._status_pub = self.create_publisher(
+            TrajectoryStatus, "/iiwa/trajectory_status", LATCHED
+        )
+        self._active_pub = self.create_publisher(
+            JointTrajectory, "/iiwa/active_trajectory", LATCHED
+        )
         # Once: the node keeps the publisher, so late subscribers get it too (transient local).
-        self.create_publisher(String, "/robot_description", LATCHED).publish(String(data=urdf_path().read_text()))
+        self.create_publisher(String, "/robot_description", LATCHED).publish(
+            String(data=urdf_path().read_text())
+        )
         self._publish_status(0, GoalState.IDLE, "", self.physics.time)
-        self.create_subscription(JointTrajectory, "/iiwa/joint_trajectory", self._on_trajectory, 10)
-        self.create_subscription(Float64MultiArray, "/iiwa/joint_position_command", self._on_position_command, 10)
+        self.create_subscription(
+            JointTrajectory, "/iiwa/joint_trajectory", self._on_trajectory, 10
+        )
+        self.create_subscription(
+            Float64MultiArray, "/iiwa/joint_position_command", self._on_position_command, 10
+        )
         self._outcomes = Outcomes()
         kinds = [ExecuteTrajectoryMessages, follow_joint_trajectory_messages()]
-        self._servers = [ExecutionServer(self, messages, self._outcomes) for messages in kinds if messages]
+        self._servers = [
+            ExecutionServer(self, messages, self._outcomes) for messages in kinds if messages
+        ]
 
     def destroy_node(self) -> None:
         for server in self._servers:
@@ -196,10 +255,15 @@ class SimNode(Node):
 
     def validate_trajectory(self, msg: JointTrajectory) -> Trajectory:
         points = msg.points
-        return check_trajectory(msg.joint_names, [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
-                                                  for p in points],
-                                [p.positions for p in points], [p.velocities for p in points],
-                                [p.accelerations for p in points], self.physics.lower, self.physics.upper)
+        return check_trajectory(
+            msg.joint_names,
+            [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in points],
+            [p.positions for p in points],
+            [p.velocities for p in points],
+            [p.accelerations for p in points],
+            self.physics.lower,
+            self.physics.upper,
+        )
 
     def submit(self, goal_id: int, trajectory: Trajectory, msg: JointTrajectory) -> None:
         """Hand a validated trajectory goal to the physics."""
@@ -237,7 +301,9 @@ class SimNode(Node):
     def _on_position_command(self, msg: Float64MultiArray) -> None:
         goal_id = self.next_goal_id()
         try:
-            q = check_positions(msg.data, self.physics.lower, self.physics.upper, "position command")
+            q = check_positions(
+                msg.data, self.physics.lower, self.physics.upper, "position command"
+            )
         except GoalError as error:
             self.reject(goal_id, "position command", error)
             return
@@ -247,11 +313,17 @@ class SimNode(Node):
 
     def _on_state(self, snapshot: Snapshot) -> None:
         self._latest = snapshot
-        stamp = sim_time_msg(snapshot.time) if self._publish_clock else self.get_clock().now().to_msg()
+        stamp = (
+            sim_time_msg(snapshot.time) if self._publish_clock else self.get_clock().now().to_msg()
+        )
         if self._clock_pub is not None:
             self._clock_pub.publish(Clock(clock=stamp))
-        msg = JointState(name=list(JOINT_NAMES), position=snapshot.positions.tolist(),
-                         velocity=snapshot.velocities.tolist(), effort=snapshot.efforts.tolist())
+        msg = JointState(
+            name=list(JOINT_NAMES),
+            position=snapshot.positions.tolist(),
+            velocity=snapshot.velocities.tolist(),
+            effort=snapshot.efforts.tolist(),
+        )
         msg.header.stamp = stamp
         self._joint_state_pub.publish(msg)
 
@@ -268,14 +340,19 @@ class SimNode(Node):
         active = JointTrajectory(joint_names=msg.joint_names, points=msg.points)
         if self._publish_clock:
             active.header.stamp = sim_time_msg(start)
-        else:   # the wall-clock time the physics reaches `start`
+        else:  # the wall-clock time the physics reaches `start`
             ahead = (start - self.physics.time) / self._rtf if self._rtf > 0.0 else 0.0
             active.header.stamp = sim_time_msg(1e-9 * self.get_clock().now().nanoseconds + ahead)
         self._active_pub.publish(active)
 
-    def _publish_status(self, goal_id: int, state: GoalState, reason: str, sim_time: float) -> None:
-        self._status_pub.publish(TrajectoryStatus(stamp=sim_time_msg(sim_time), goal_id=goal_id, state=int(state),
-                                                  reason=reason))
+    def _publish_status(
+        self, goal_id: int, state: GoalState, reason: str, sim_time: float
+    ) -> None:
+        self._status_pub.publish(
+            TrajectoryStatus(
+                stamp=sim_time_msg(sim_time), goal_id=goal_id, state=int(state), reason=reason
+            )
+        )
 
 
 def stop_on_signals() -> threading.Event:

@@ -1,8 +1,10 @@
 """Joint goals of the simulator's servo: validation and the reference it tracks (no ROS imports).
 
 A trajectory's reference is exactly the piecewise-linear interpolation of its positions on
-time_from_start, because that is the path the planner certifies; given velocities only feed forward.
+time_from_start, because that is the path the planner certifies; given velocities only feed
+forward.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -20,14 +22,17 @@ class GoalError(ValueError):
 @dataclass(frozen=True)
 class Trajectory:
     """A validated trajectory, columns in JOINT_NAMES order."""
-    times: np.ndarray                 # (n,) s from the trajectory start, >= 0, strictly increasing
-    positions: np.ndarray             # (n, 7) rad, within the joint limits
-    velocities: np.ndarray | None     # (n, 7) rad/s feed-forward, or None if not given
+
+    times: np.ndarray  # (n,) s from the trajectory start, >= 0, strictly increasing
+    positions: np.ndarray  # (n, 7) rad, within the joint limits
+    velocities: np.ndarray | None  # (n, 7) rad/s feed-forward, or None if not given
 
 
-def check_positions(values: Sequence[float], lower: np.ndarray, upper: np.ndarray,
-                    what: str = "positions") -> np.ndarray:
-    """values as an array of len(lower) finite positions within [lower, upper] rad, or GoalError."""
+def check_positions(
+    values: Sequence[float], lower: np.ndarray, upper: np.ndarray, what: str = "positions"
+) -> np.ndarray:
+    """values as an array of len(lower) finite positions within [lower, upper] rad, or
+    GoalError."""
     q = np.asarray(values, dtype=float)
     if q.shape != lower.shape:
         raise GoalError(f"{what}: {q.size} values, expected {lower.size}")
@@ -36,13 +41,16 @@ def check_positions(values: Sequence[float], lower: np.ndarray, upper: np.ndarra
     outside = np.flatnonzero((q < lower) | (q > upper))
     if outside.size:
         j = outside[0]
-        raise GoalError(f"{what}: {JOINT_NAMES[j]} = {q[j]:.6g} rad is beyond its limits "
-                        f"[{lower[j]:.6g}, {upper[j]:.6g}]")
+        raise GoalError(
+            f"{what}: {JOINT_NAMES[j]} = {q[j]:.6g} rad is beyond its limits "
+            f"[{lower[j]:.6g}, {upper[j]:.6g}]"
+        )
     return q
 
 
 def joint_order(names: Sequence[str]) -> np.ndarray:
-    """For each of JOINT_NAMES, its index in names; names must be exactly those joints, any order."""
+    """For each of JOINT_NAMES, its index in names; names must be exactly those joints, any
+    order."""
     names = list(names)
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
@@ -50,15 +58,22 @@ def joint_order(names: Sequence[str]) -> np.ndarray:
     missing = [n for n in JOINT_NAMES if n not in names]
     unknown = [n for n in names if n not in JOINT_NAMES]
     if missing or unknown:
-        raise GoalError(f"joint names must be exactly {list(JOINT_NAMES)} in any order: "
-                        f"missing {missing}, unknown {unknown}")
+        raise GoalError(
+            f"joint names must be exactly {list(JOINT_NAMES)} in any order: "
+            f"missing {missing}, unknown {unknown}"
+        )
     return np.array([names.index(n) for n in JOINT_NAMES])
 
 
-def check_trajectory(names: Sequence[str], times: Sequence[float],
-                     positions: Sequence[Sequence[float]], velocities: Sequence[Sequence[float]],
-                     accelerations: Sequence[Sequence[float]], lower: np.ndarray,
-                     upper: np.ndarray) -> Trajectory:
+def check_trajectory(
+    names: Sequence[str],
+    times: Sequence[float],
+    positions: Sequence[Sequence[float]],
+    velocities: Sequence[Sequence[float]],
+    accelerations: Sequence[Sequence[float]],
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> Trajectory:
     """The Trajectory of a JointTrajectory's content (per point: time_from_start, positions and the
     possibly empty velocities and accelerations, in the order of names), or GoalError.
 
@@ -75,8 +90,10 @@ def check_trajectory(names: Sequence[str], times: Sequence[float],
     steps = np.flatnonzero(np.diff(t) <= 0.0)
     if steps.size:
         i = steps[0] + 1
-        raise GoalError(f"point {i}: time_from_start {t[i]:.9g} s is not after point {i - 1}'s "
-                        f"{t[i - 1]:.9g} s (times must increase strictly)")
+        raise GoalError(
+            f"point {i}: time_from_start {t[i]:.9g} s is not after point {i - 1}'s "
+            f"{t[i - 1]:.9g} s (times must increase strictly)"
+        )
     q = _field(positions, "positions", order, required=True)
     beyond = np.flatnonzero(((q < lower) | (q > upper)).any(axis=1))
     if beyond.size:  # check_positions words the reason
@@ -85,17 +102,21 @@ def check_trajectory(names: Sequence[str], times: Sequence[float],
     return Trajectory(t, q, _field(velocities, "velocities", order))
 
 
-def _field(rows: Sequence[Sequence[float]], field: str, order: np.ndarray,
-           required: bool = False) -> np.ndarray | None:
-    """One field of every point as an (n, 7) array in JOINT_NAMES order; None if no point has it."""
+def _field(
+    rows: Sequence[Sequence[float]], field: str, order: np.ndarray, required: bool = False
+) -> np.ndarray | None:
+    """One field of every point as an (n, 7) array in JOINT_NAMES order; None if no point has
+    it."""
     if not required and all(len(row) == 0 for row in rows):
         return None
     values = []
     for i, row in enumerate(rows):
         row = np.asarray(row, dtype=float)
         if row.shape != order.shape:
-            raise GoalError(f"point {i}: {field}: {row.size} values, expected {order.size}"
-                            + ("" if required else " (or none in every point)"))
+            raise GoalError(
+                f"point {i}: {field}: {row.size} values, expected {order.size}"
+                + ("" if required else " (or none in every point)")
+            )
         if not np.all(np.isfinite(row)):
             raise GoalError(f"point {i}: {field}: not finite ({row.tolist()})")
         values.append(row[order])
@@ -103,13 +124,14 @@ def _field(rows: Sequence[Sequence[float]], field: str, order: np.ndarray,
 
 
 class Reference:
-    """What the servo tracks: positions and feed-forward velocities as functions of the time since the
-    goal's start. Before the start it holds `start`; after the last point it holds the last point.
+    """What the servo tracks: positions and feed-forward velocities as functions of the time since
+    the goal's start. Before the start it holds `start`; after the last point it holds the last
+    point.
 
-    A trajectory whose first point is after time 0 is entered by a straight segment from `start` (the
-    position commanded when it was received). The feed-forward velocity is the linear interpolation of
-    the given velocities, or each segment's slope where none are given (no velocities, or the segment
-    from `start`).
+    A trajectory whose first point is after time 0 is entered by a straight segment from `start`
+    (the position commanded when it was received). The feed-forward velocity is the linear
+    interpolation of the given velocities, or each segment's slope where none are given (no
+    velocities, or the segment from `start`).
     """
 
     def __init__(self, trajectory: Trajectory, start: np.ndarray):
@@ -153,17 +175,20 @@ class Reference:
 
 
 class Stopping:
-    """A reference brought to rest along its own path (a canceled goal): from `at` s after the goal's
-    start, the path's time runs ever slower, tau = at + s - s^2 / (2 T) for s <= T, so the joint
-    velocities fall linearly to zero within T = max |v(at)| / deceleration; the arm stays on the
-    trajectory it was following (which the planner certified) and stops where tau ends, at + T / 2."""
+    """A reference brought to rest along its own path (a canceled goal): from `at` s after the
+    goal's start, the path's time runs ever slower, tau = at + s - s^2 / (2 T) for s <= T, so the
+    joint velocities fall linearly to zero within T = max |v(at)| / deceleration; the arm stays on
+    the trajectory it was following (which the planner certified) and stops where tau ends, at + T
+    / 2."""
 
     def __init__(self, reference: Reference, at: float, deceleration: float):
         self._reference, self.stopped_at = reference, min(at, reference.duration)
         speed = float(np.abs(reference.sample(self.stopped_at)[1]).max())
         self._braking = max(speed / deceleration, 1e-3)
         self.planned_duration = reference.duration
-        self.halted_at = self._path_time(self._braking)   # s into the trajectory where the arm rests
+        self.halted_at = self._path_time(
+            self._braking
+        )  # s into the trajectory where the arm rests
         self.final = reference.sample(self.halted_at)[0]
 
     def _path_time(self, since: float) -> float:

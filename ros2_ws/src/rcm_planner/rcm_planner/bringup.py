@@ -4,8 +4,10 @@
 Each node's output is shown with a prefix. Ctrl-C or SIGTERM stops all of them (SIGINT, then
 SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason is printed.
 """
+
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import os
@@ -35,11 +37,13 @@ _LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") el
 def executable(package: str, name: str) -> Path:
     """Where `ros2 run PACKAGE NAME` finds it: <prefix>/lib/<package>/<name>."""
     from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
     try:
         path = Path(get_package_prefix(package)) / "lib" / package / name
     except (PackageNotFoundError, OSError) as error:
-        raise FileNotFoundError(f"package {package} not found ({error}): run `make setup` and "
-                                "`source scripts/env.sh`") from error
+        raise FileNotFoundError(
+            f"package {package} not found ({error}): run `make setup` and `source scripts/env.sh`"
+        ) from error
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist: run `make setup`")
     return path
@@ -68,17 +72,24 @@ class Bringup:
 
     def __init__(self, log=None, echo: bool = True):
         self.nodes: list[NodeProcess] = []
-        self._log = log            # optional file: every line of every node goes there too
+        self._log = log  # optional file: every line of every node goes there too
         self._echo = echo
         self._print_lock = threading.Lock()
         self.failure: str = ""
 
     def start(self, name: str, command: list[str], env: dict | None = None) -> NodeProcess:
         node = NodeProcess(name, [str(c) for c in command])
-        node.process = subprocess.Popen(node.command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, start_new_session=True, text=True,
-                                        bufsize=1, env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
-                                        preexec_fn=_die_with_parent if _LIBC is not None else None)
+        node.process = subprocess.Popen(
+            node.command,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            text=True,
+            bufsize=1,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
+            preexec_fn=_die_with_parent if _LIBC is not None else None,
+        )
         node.reader = threading.Thread(target=self._relay, args=(node,), daemon=True)
         node.reader.start()
         self.nodes.append(node)
@@ -97,7 +108,9 @@ class Bringup:
 
     def dead(self) -> NodeProcess | None:
         """The first node that has exited on its own, if any."""
-        return next((n for n in self.nodes if not n.stopping and n.process.poll() is not None), None)
+        return next(
+            (n for n in self.nodes if not n.stopping and n.process.poll() is not None), None
+        )
 
     def check_alive(self) -> None:
         node = self.dead()
@@ -109,7 +122,10 @@ class Bringup:
         stop = threading.Event()
         # SIGINT too, explicitly: a bring-up started in the background of a script inherits SIGINT
         # ignored, and Python then raises no KeyboardInterrupt.
-        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+        previous = {
+            sig: signal.signal(sig, lambda *_: stop.set())
+            for sig in (signal.SIGINT, signal.SIGTERM)
+        }
         try:
             while not stop.is_set():
                 node = self.dead()
@@ -135,10 +151,8 @@ class Bringup:
             if not running:
                 break
             for node in running:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(node.process.pid, sig)
-                except ProcessLookupError:
-                    pass
             deadline = time.monotonic() + STOP_GRACE
             for node in running:
                 try:
@@ -149,7 +163,7 @@ class Bringup:
             if node.reader is not None:
                 node.reader.join(timeout=1.0)
 
-    def __enter__(self) -> "Bringup":
+    def __enter__(self) -> Bringup:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -159,22 +173,29 @@ class Bringup:
 def problem_file() -> Path:
     """The planner's default problem file (`problem` in config/planner_node.yaml)."""
     from .core import PlannerSettings, ProblemError, problem_path
+
     try:
         return problem_path(PlannerSettings.load().problem)
     except ProblemError as error:
         raise FileNotFoundError(f"the planner's {error}") from error
 
 
-def standard_nodes(real_time_factor: float = 1.0, record: bool = True, bag_dir: str | None = None,
-                   sim_params: dict | None = None) -> list[tuple[str, list[str]]]:
+def standard_nodes(
+    real_time_factor: float = 1.0,
+    record: bool = True,
+    bag_dir: str | None = None,
+    sim_params: dict | None = None,
+) -> list[tuple[str, list[str]]]:
     """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args.
     The simulator draws the planner's scene (its problem file) unless sim_params has a problem."""
     params = {"real_time_factor": real_time_factor, **(sim_params or {})}
     if "problem" not in params:
         params["problem"] = str(problem_file())
     sim_args = [arg for key, value in params.items() for arg in ("-p", f"{key}:={_param(value)}")]
-    nodes = [("sim", [executable("iiwa_sim", "sim_node"), "--ros-args", *sim_args]),
-             ("planner", [executable("rcm_planner", "planner_node")])]
+    nodes = [
+        ("sim", [executable("iiwa_sim", "sim_node"), "--ros-args", *sim_args]),
+        ("planner", [executable("rcm_planner", "planner_node")]),
+    ]
     if record:
         recorder = [executable("rcm_planner", "recorder_node")]
         if bag_dir:
@@ -189,7 +210,7 @@ def _param(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(_param(v) for v in value) + "]"
     if isinstance(value, str) and _reads_as(value) != value:
-        return json.dumps(value)   # rcl reads -p values as YAML: "" fails, "true" would be a bool
+        return json.dumps(value)  # rcl reads -p values as YAML: "" fails, "true" would be a bool
     return str(value)
 
 
@@ -201,19 +222,26 @@ def _reads_as(text: str):
 
 
 def home_params() -> dict:
-    """Simulator parameters that start the robot at the planner problem's `home` pose (needle outside
-    the patient), ready for /rcm_planner/plan_insertion."""
+    """Simulator parameters that start the robot at the planner problem's `home` pose (needle
+    outside the patient), ready for /rcm_planner/plan_insertion."""
     from .core import load_problem
+
     problem = load_problem(problem_file())
     if problem.home is None:
-        raise FileNotFoundError(f"the planner's problem {problem.name!r} has no home pose ({problem_file()})")
+        raise FileNotFoundError(
+            f"the planner's problem {problem.name!r} has no home pose ({problem_file()})"
+        )
     return {"initial_positions": problem.home.tolist()}
 
 
 def main(args) -> int:
     try:
-        nodes = standard_nodes(args.real_time_factor, record=not args.no_recorder, bag_dir=args.bag_dir,
-                               sim_params=home_params() if args.home else None)
+        nodes = standard_nodes(
+            args.real_time_factor,
+            record=not args.no_recorder,
+            bag_dir=args.bag_dir,
+            sim_params=home_params() if args.home else None,
+        )
     except FileNotFoundError as error:
         print(f"rcm bringup: error: {error}", file=sys.stderr)
         return 2
@@ -227,10 +255,25 @@ def main(args) -> int:
 
 
 def add_command(subparsers) -> None:
-    bringup = subparsers.add_parser("bringup", help="start simulator, planner and recorder; Ctrl-C stops all")
-    bringup.add_argument("--real-time-factor", type=float, default=1.0, help="simulator speed (0 = as fast as possible)")
+    bringup = subparsers.add_parser(
+        "bringup", help="start simulator, planner and recorder; Ctrl-C stops all"
+    )
+    bringup.add_argument(
+        "--real-time-factor",
+        type=float,
+        default=1.0,
+        help="simulator speed (0 = as fast as possible)",
+    )
     bringup.add_argument("--no-recorder", action="store_true", help="do not record a bag")
-    bringup.add_argument("--bag-dir", help="recorder output directory (default out/bags/<timestamp>)")
-    bringup.add_argument("--home", action="store_true", help="start the robot at the problem's home pose, "
-                         "the needle outside the patient (default: the seed's start, needle inserted)")
+    bringup.add_argument(
+        "--bag-dir", help="recorder output directory (default out/bags/<timestamp>)"
+    )
+    bringup.add_argument(
+        "--home",
+        action="store_true",
+        help="start the robot at the problem's "
+        "home pose, "
+        "the needle outside the patient (default: the seed's start, needle "
+        "inserted)",
+    )
     bringup.set_defaults(handler=main)

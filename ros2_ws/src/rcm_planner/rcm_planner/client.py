@@ -7,26 +7,30 @@ execute are separate calls, as in moveit_py).
     rclpy.init()
     client = RcmPlannerClient()
     client.wait_for_server()
-    planned = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0], planner="rrt_connect")
-    print(planned.success, planned.error_code, planned.message, planned.metrics.planning_time)
+    planned = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0],
+    planner="rrt_connect") print(planned.success, planned.error_code, planned.message,
+    planned.metrics.planning_time)
     outcome = client.execute(planned.trajectory)            # blocks until the arm is there
     print(outcome.code, outcome.message)
     client.execute(planned.trajectory, wait=False)          # or: start it, then
     client.cancel()                                         # stop smoothly along the trajectory
     print(client.execution_result().code)                   # ExecutionCode.CANCELED
-    inserted = client.plan_insertion(goal_tip=[0.77, 0.52, 0.40], execute=True)   # from outside the body
+    # from outside the body:
+    inserted = client.plan_insertion(goal_tip=[0.77, 0.52, 0.40], execute=True)
     print(inserted.phase_names, inserted.phase_starts)
-    client.plan_insertion(retract=True, execute=True)                              # and back out
+    client.plan_insertion(retract=True, execute=True)       # and back out
     client.destroy()
 """
+
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import rclpy
 from geometry_msgs.msg import Point
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
 from rcm_msgs.srv import PlanInsertion, PlanPath
 
 from .conversions import constraint_to_msg
@@ -83,38 +87,76 @@ class RcmPlannerClient:
 
     def wait_for_server(self, timeout: float = 10.0) -> bool:
         """Both services (one node serves them)."""
-        return self._client.wait_for_service(timeout_sec=timeout) and \
-            self._insertion_client.wait_for_service(timeout_sec=timeout)
+        return self._client.wait_for_service(
+            timeout_sec=timeout
+        ) and self._insertion_client.wait_for_service(timeout_sec=timeout)
 
-    def plan(self, *, goal: Sequence[float] | None = None, goal_tip: Sequence[float] | None = None,
-             start: Sequence[float] | None = None, planner: str = "", constraint: RcmConstraint | None = None,
-             max_iterations: int = 0, step_size: float = 0.0, goal_tolerance: float = 0.0,
-             time_limit: float = 0.0, seed: int = 0, execute: bool = False,
-             timeout: float = 120.0) -> Response:
-        """Joint angles in rad, positions in m; execute=True: the planner also executes it and answers
-        after the motion. Raises TimeoutError when no answer comes in time."""
-        request = PlanPath.Request(planner=planner, max_iterations=max_iterations, step_size=step_size,
-                                   goal_tolerance=goal_tolerance, time_limit=time_limit, seed=seed,
-                                   execute=execute)
+    def plan(
+        self,
+        *,
+        goal: Sequence[float] | None = None,
+        goal_tip: Sequence[float] | None = None,
+        start: Sequence[float] | None = None,
+        planner: str = "",
+        constraint: RcmConstraint | None = None,
+        max_iterations: int = 0,
+        step_size: float = 0.0,
+        goal_tolerance: float = 0.0,
+        time_limit: float = 0.0,
+        seed: int = 0,
+        execute: bool = False,
+        timeout: float = 120.0,
+    ) -> Response:
+        """Joint angles in rad, positions in m; execute=True: the planner also executes it and
+        answers after the motion. Raises TimeoutError when no answer comes in time."""
+        request = PlanPath.Request(
+            planner=planner,
+            max_iterations=max_iterations,
+            step_size=step_size,
+            goal_tolerance=goal_tolerance,
+            time_limit=time_limit,
+            seed=seed,
+            execute=execute,
+        )
         return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
-    def plan_insertion(self, *, start: Sequence[float] | None = None, constraint: RcmConstraint | None = None,
-                       approach_distance: float = 0.0, insertion_depth: float = 0.0,
-                       goal: Sequence[float] | None = None, goal_tip: Sequence[float] | None = None,
-                       planner: str = "", retract: bool = False, execute: bool = False, seed: int = 0,
-                       time_limit: float = 0.0, timeout: float = 300.0) -> Response:
-        """Insertion through the port from outside the body (retract=True: back out). Joint angles in
-        rad, distances in m; with execute=True the call returns after the motion (slow: the insertion
-        runs at the node's insertion_speed)."""
-        request = PlanInsertion.Request(approach_distance=float(approach_distance),
-                                        insertion_depth=float(insertion_depth), planner=planner,
-                                        retract=retract, execute=execute, seed=seed, time_limit=float(time_limit))
+    def plan_insertion(
+        self,
+        *,
+        start: Sequence[float] | None = None,
+        constraint: RcmConstraint | None = None,
+        approach_distance: float = 0.0,
+        insertion_depth: float = 0.0,
+        goal: Sequence[float] | None = None,
+        goal_tip: Sequence[float] | None = None,
+        planner: str = "",
+        retract: bool = False,
+        execute: bool = False,
+        seed: int = 0,
+        time_limit: float = 0.0,
+        timeout: float = 300.0,
+    ) -> Response:
+        """Insertion through the port from outside the body (retract=True: back out). Joint angles
+        in rad, distances in m; with execute=True the call returns after the motion (slow: the
+        insertion runs at the node's insertion_speed)."""
+        request = PlanInsertion.Request(
+            approach_distance=float(approach_distance),
+            insertion_depth=float(insertion_depth),
+            planner=planner,
+            retract=retract,
+            execute=execute,
+            seed=seed,
+            time_limit=float(time_limit),
+        )
         return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
     def call(self, request, timeout: float = 120.0) -> Response:
         """Send a ready-made PlanPath or PlanInsertion request."""
-        client, name = ((self._insertion_client, INSERTION_SERVICE) if isinstance(request, PlanInsertion.Request)
-                        else (self._client, SERVICE))
+        client, name = (
+            (self._insertion_client, INSERTION_SERVICE)
+            if isinstance(request, PlanInsertion.Request)
+            else (self._client, SERVICE)
+        )
         future = client.call_async(request)
         self._executor.spin_until_future_complete(future, timeout_sec=timeout)
         if not future.done():
@@ -122,9 +164,11 @@ class RcmPlannerClient:
             raise TimeoutError(f"{name} did not answer within {timeout:g} s")
         return Response(future.result())
 
-    # -- execution ----------------------------------------------------------------------------------
-    def execute(self, trajectory, *, rcm_point: Sequence[float] | None = None,
-                wait: bool = True) -> ExecutionOutcome | None:
+    # -- execution
+    # ----------------------------------------------------------------------------------
+    def execute(
+        self, trajectory, *, rcm_point: Sequence[float] | None = None, wait: bool = True
+    ) -> ExecutionOutcome | None:
         """Execute a trajectory (e.g. plan(...).trajectory) through the controller's
         /iiwa/execute_trajectory action; rcm_point [m] makes its feedback report the RCM error.
         wait=False returns None as soon as the controller accepted it (or the refusal): then
@@ -136,7 +180,8 @@ class RcmPlannerClient:
         return self.execution_result() if wait else None
 
     def execution_feedback(self):
-        """The latest feedback of the current execution (progress, positions, RCM error), or None."""
+        """The latest feedback of the current execution (progress, positions, RCM error), or
+        None."""
         if self._execution is None:
             return None
         self._executor.spin_once(timeout_sec=0.0)

@@ -1,11 +1,14 @@
 """Conversions between rcm_msgs / ROS messages and rcm_planner.core types (no node logic)."""
+
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Vector3
-from rcm_msgs.msg import PlanningMetrics, RcmConstraint as RcmConstraintMsg
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from rcm_msgs.msg import PlanningMetrics
+from rcm_msgs.msg import RcmConstraint as RcmConstraintMsg
 
 from .core import PlanMetrics, RcmConstraint, TimedTrajectory
 
@@ -14,19 +17,31 @@ def constraint_from_msg(msg: RcmConstraintMsg) -> RcmConstraint | None:
     """None when the message asks for the node's default (tolerance 0). Raises ConstraintError."""
     if msg.tolerance == 0.0:
         return None
-    return RcmConstraint(point=[msg.point.x, msg.point.y, msg.point.z],
-                         outward_normal=[msg.outward_normal.x, msg.outward_normal.y, msg.outward_normal.z],
-                         tolerance=msg.tolerance, safety_radius=msg.safety_radius, max_tilt=msg.max_tilt)
+    return RcmConstraint(
+        point=[msg.point.x, msg.point.y, msg.point.z],
+        outward_normal=[msg.outward_normal.x, msg.outward_normal.y, msg.outward_normal.z],
+        tolerance=msg.tolerance,
+        safety_radius=msg.safety_radius,
+        max_tilt=msg.max_tilt,
+    )
 
 
 def constraint_to_msg(constraint: RcmConstraint) -> RcmConstraintMsg:
-    return RcmConstraintMsg(point=Point(x=float(constraint.point[0]), y=float(constraint.point[1]),
-                                        z=float(constraint.point[2])),
-                            outward_normal=Vector3(x=float(constraint.outward_normal[0]),
-                                                   y=float(constraint.outward_normal[1]),
-                                                   z=float(constraint.outward_normal[2])),
-                            tolerance=constraint.tolerance, safety_radius=constraint.safety_radius,
-                            max_tilt=constraint.max_tilt)
+    return RcmConstraintMsg(
+        point=Point(
+            x=float(constraint.point[0]),
+            y=float(constraint.point[1]),
+            z=float(constraint.point[2]),
+        ),
+        outward_normal=Vector3(
+            x=float(constraint.outward_normal[0]),
+            y=float(constraint.outward_normal[1]),
+            z=float(constraint.outward_normal[2]),
+        ),
+        tolerance=constraint.tolerance,
+        safety_radius=constraint.safety_radius,
+        max_tilt=constraint.max_tilt,
+    )
 
 
 def duration(seconds: float) -> Duration:
@@ -36,8 +51,12 @@ def duration(seconds: float) -> Duration:
 
 def trajectory_to_msg(trajectory: TimedTrajectory, joint_names) -> JointTrajectory:
     msg = JointTrajectory(joint_names=list(joint_names))
-    msg.points = [JointTrajectoryPoint(positions=q.tolist(), velocities=v.tolist(), time_from_start=duration(t))
-                  for t, q, v in zip(trajectory.times, trajectory.positions, trajectory.velocities)]
+    msg.points = [
+        JointTrajectoryPoint(
+            positions=q.tolist(), velocities=v.tolist(), time_from_start=duration(t)
+        )
+        for t, q, v in zip(trajectory.times, trajectory.positions, trajectory.velocities)
+    ]
     return msg
 
 
@@ -47,17 +66,28 @@ def trajectory_from_msg(msg: JointTrajectory, joint_names) -> TimedTrajectory:
     if missing:
         raise ValueError(f"trajectory lacks joints {sorted(missing)}")
     order = [list(msg.joint_names).index(name) for name in joint_names]
-    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
+    times = np.array(
+        [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    )
     positions = np.array([[p.positions[i] for i in order] for p in msg.points])
-    velocities = np.array([[p.velocities[i] for i in order] if len(p.velocities) else [0.0] * len(order)
-                           for p in msg.points])
+    velocities = np.array(
+        [
+            [p.velocities[i] for i in order] if len(p.velocities) else [0.0] * len(order)
+            for p in msg.points
+        ]
+    )
     return TimedTrajectory(times, positions, velocities)
 
 
 def metrics_to_msg(metrics: PlanMetrics | None) -> PlanningMetrics:
     if metrics is None:
         return PlanningMetrics()
-    return PlanningMetrics(planning_time=metrics.planning_time, iterations=int(metrics.iterations),
-                           nodes=int(metrics.nodes), path_length=metrics.path_length,
-                           distance_to_goal=metrics.distance_to_goal, max_rcm_error=metrics.max_rcm_error,
-                           waypoints=int(metrics.waypoints))
+    return PlanningMetrics(
+        planning_time=metrics.planning_time,
+        iterations=int(metrics.iterations),
+        nodes=int(metrics.nodes),
+        path_length=metrics.path_length,
+        distance_to_goal=metrics.distance_to_goal,
+        max_rcm_error=metrics.max_rcm_error,
+        waypoints=int(metrics.waypoints),
+    )

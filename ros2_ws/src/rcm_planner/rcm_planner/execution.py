@@ -6,34 +6,38 @@ An execution succeeds only when the controller accepted the goal and reported it
 answer, no server, a rejection, a preemption or a simulator that stops sending joint states are
 failures, each with its reason.
 """
+
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Callable
 
 from geometry_msgs.msg import Point
 from rclpy.action import ActionClient
-from rcm_msgs.action import ExecuteTrajectory
 from trajectory_msgs.msg import JointTrajectory
 
+from rcm_msgs.action import ExecuteTrajectory
+
 ACTION = "/iiwa/execute_trajectory"
-SERVER_WAIT = 5.0     # s for the action server (right after a bring-up, discovery takes seconds)
-ANSWER_WAIT = 5.0     # s for the controller to accept or reject a goal
+SERVER_WAIT = 5.0  # s for the action server (right after a bring-up, discovery takes seconds)
+ANSWER_WAIT = 5.0  # s for the controller to accept or reject a goal
 RESULT_MARGIN = 10.0  # s beyond the trajectory's duration to wait for its result
-POLL = 0.1            # s between looks at the watchdog while waiting for a result
+POLL = 0.1  # s between looks at the watchdog while waiting for a result
 
 
 class ExecutionCode(IntEnum):
-    """The action's result codes (rcm_msgs/action/ExecuteTrajectory), and the client's own failures."""
+    """The action's result codes (rcm_msgs/action/ExecuteTrajectory), and the client's own
+    failures."""
+
     SUCCESSFUL = ExecuteTrajectory.Result.SUCCESSFUL
     INVALID_GOAL = ExecuteTrajectory.Result.INVALID_GOAL
     PREEMPTED = ExecuteTrajectory.Result.PREEMPTED
     CANCELED = ExecuteTrajectory.Result.CANCELED
     ABORTED = ExecuteTrajectory.Result.ABORTED
-    UNAVAILABLE = -10        # no action server
-    NO_ANSWER = -11          # the goal or its result did not come in time
+    UNAVAILABLE = -10  # no action server
+    NO_ANSWER = -11  # the goal or its result did not come in time
     SIMULATOR_STOPPED = -12  # the joint states stopped during the execution
 
 
@@ -42,7 +46,7 @@ class ExecutionOutcome:
     code: ExecutionCode
     message: str
     goal_id: int = 0
-    final_positions: list[float] = field(default_factory=list)   # rad, measured at the end
+    final_positions: list[float] = field(default_factory=list)  # rad, measured at the end
 
     @property
     def succeeded(self) -> bool:
@@ -61,8 +65,9 @@ def duration_of(trajectory: JointTrajectory) -> float:
 @dataclass
 class Execution:
     """A goal the controller accepted: its handle, and the latest feedback."""
-    duration: float                                   # s, the trajectory's
-    handle: object = None                             # rclpy ClientGoalHandle
+
+    duration: float  # s, the trajectory's
+    handle: object = None  # rclpy ClientGoalHandle
     feedback: ExecuteTrajectory.Feedback | None = None
 
     def on_feedback(self, message) -> None:
@@ -82,28 +87,42 @@ class TrajectoryExecutor:
         self._client.destroy()
 
     def send(self, trajectory: JointTrajectory, rcm_point=None) -> Execution | ExecutionOutcome:
-        """Send the goal: the Execution once the controller accepted it, else the outcome saying why not."""
+        """Send the goal: the Execution once the controller accepted it, else the outcome saying
+        why not."""
         if not self._client.wait_for_server(timeout_sec=SERVER_WAIT):
-            return ExecutionOutcome(ExecutionCode.UNAVAILABLE, f"no {ACTION} action server within "
-                                                               f"{SERVER_WAIT:g} s (is the simulator running?)")
-        goal = ExecuteTrajectory.Goal(trajectory=JointTrajectory(joint_names=trajectory.joint_names,
-                                                                 points=trajectory.points))
+            return ExecutionOutcome(
+                ExecutionCode.UNAVAILABLE,
+                f"no {ACTION} action server within {SERVER_WAIT:g} s (is the simulator running?)",
+            )
+        goal = ExecuteTrajectory.Goal(
+            trajectory=JointTrajectory(
+                joint_names=trajectory.joint_names, points=trajectory.points
+            )
+        )
         if rcm_point is not None:
-            goal.rcm_point = [Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))]
+            goal.rcm_point = [
+                Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))
+            ]
         execution = Execution(duration_of(trajectory))
         future = self._client.send_goal_async(goal, feedback_callback=execution.on_feedback)
         if not self._wait(future, ANSWER_WAIT):
-            return ExecutionOutcome(ExecutionCode.NO_ANSWER, f"{ACTION} did not answer the goal within "
-                                                             f"{ANSWER_WAIT:g} s")
+            return ExecutionOutcome(
+                ExecutionCode.NO_ANSWER,
+                f"{ACTION} did not answer the goal within {ANSWER_WAIT:g} s",
+            )
         execution.handle = future.result()
         if not execution.handle.accepted:
             return ExecutionOutcome(ExecutionCode.INVALID_GOAL, f"{ACTION} refused the goal")
         return execution
 
-    def result(self, execution: Execution, timeout: float | None = None,
-               watchdog: Callable[[], str] = lambda: "") -> ExecutionOutcome:
-        """The goal's outcome; gives up after `timeout` s (default: its duration + RESULT_MARGIN), or
-        as soon as watchdog() names a reason (a killed simulator sends no result)."""
+    def result(
+        self,
+        execution: Execution,
+        timeout: float | None = None,
+        watchdog: Callable[[], str] = lambda: "",
+    ) -> ExecutionOutcome:
+        """The goal's outcome; gives up after `timeout` s (default: its duration + RESULT_MARGIN),
+        or as soon as watchdog() names a reason (a killed simulator sends no result)."""
         timeout = execution.duration + RESULT_MARGIN if timeout is None else timeout
         future = execution.handle.get_result_async()
         deadline = time.monotonic() + timeout
@@ -111,24 +130,29 @@ class TrajectoryExecutor:
             if reason := watchdog():
                 return ExecutionOutcome(ExecutionCode.SIMULATOR_STOPPED, reason)
             if time.monotonic() > deadline:
-                return ExecutionOutcome(ExecutionCode.NO_ANSWER, f"no result from the simulator within "
-                                                                 f"{timeout:.0f} s")
+                return ExecutionOutcome(
+                    ExecutionCode.NO_ANSWER, f"no result from the simulator within {timeout:.0f} s"
+                )
         result = future.result().result
         known = result.error_code in ExecutionCode._value2member_map_
         code = ExecutionCode(result.error_code) if known else ExecutionCode.ABORTED
-        message = f"preempted by a newer trajectory ({result.message})" if code == ExecutionCode.PREEMPTED \
+        message = (
+            f"preempted by a newer trajectory ({result.message})"
+            if code == ExecutionCode.PREEMPTED
             else result.message
+        )
         return ExecutionOutcome(code, message, result.goal_id, list(result.final_positions))
 
-    def execute(self, trajectory: JointTrajectory, rcm_point=None,
-                watchdog: Callable[[], str] = lambda: "") -> ExecutionOutcome:
+    def execute(
+        self, trajectory: JointTrajectory, rcm_point=None, watchdog: Callable[[], str] = lambda: ""
+    ) -> ExecutionOutcome:
         """Send and wait for the end."""
         sent = self.send(trajectory, rcm_point)
         return sent if isinstance(sent, ExecutionOutcome) else self.result(sent, watchdog=watchdog)
 
     def cancel(self, execution: Execution, timeout: float = ANSWER_WAIT) -> bool:
-        """Ask the controller to stop the goal (smoothly, along its trajectory); True when it accepted
-        the request. The goal's result then says CANCELED and where it stopped."""
+        """Ask the controller to stop the goal (smoothly, along its trajectory); True when it
+        accepted the request. The goal's result then says CANCELED and where it stopped."""
         future = execution.handle.cancel_goal_async()
         return self._wait(future, timeout) and len(future.result().goals_canceling) > 0
 

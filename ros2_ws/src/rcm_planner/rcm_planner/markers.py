@@ -1,4 +1,5 @@
 """The planner's RViz/Foxglove markers (visualization_msgs/MarkerArray in frame `world`)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,7 +15,7 @@ from .core import RcmConstraint
 FRAME = "world"
 NAMESPACE = "rcm_planner"
 SCENE_NAMESPACE = "rcm_planner_scene"
-SCENE_FIRST_ID = 100   # ids unique across both namespaces, for consumers that key markers by id
+SCENE_FIRST_ID = 100  # ids unique across both namespaces, for consumers that key markers by id
 ARROW_LENGTH = 0.1  # m, drawn length of the port normal
 
 
@@ -23,8 +24,14 @@ def _point(values) -> Point:
 
 
 def _marker(marker_id: int, kind: int, colour, stamp, **fields) -> Marker:
-    marker = Marker(id=marker_id, type=kind, action=Marker.ADD, ns=NAMESPACE,
-                    color=ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3]), **fields)
+    marker = Marker(
+        id=marker_id,
+        type=kind,
+        action=Marker.ADD,
+        ns=NAMESPACE,
+        color=ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=colour[3]),
+        **fields,
+    )
     marker.header.frame_id = FRAME
     marker.header.stamp = stamp
     marker.pose.orientation.w = 1.0
@@ -32,8 +39,13 @@ def _marker(marker_id: int, kind: int, colour, stamp, **fields) -> Marker:
 
 
 def _sphere(marker_id, centre, diameter, colour, stamp) -> Marker:
-    marker = _marker(marker_id, Marker.SPHERE, colour, stamp,
-                     scale=Vector3(x=float(diameter), y=float(diameter), z=float(diameter)))
+    marker = _marker(
+        marker_id,
+        Marker.SPHERE,
+        colour,
+        stamp,
+        scale=Vector3(x=float(diameter), y=float(diameter), z=float(diameter)),
+    )
     marker.pose.position = _point(centre)
     return marker
 
@@ -45,9 +57,17 @@ def scene_marker(marker_id: int, shape: Shape, stamp) -> Marker:
         length = float(np.linalg.norm(shape.b - shape.a)) + 2 * shape.radius
         kind, scale = Marker.CYLINDER, np.array([2 * shape.radius, 2 * shape.radius, length])
     else:
-        kind, scale = (Marker.CUBE if shape.kind == "box" else Marker.SPHERE), 2 * shape.half_extents
-    marker = _marker(marker_id, kind, shape.rgba, stamp, scale=Vector3(x=float(scale[0]), y=float(scale[1]),
-                                                                      z=float(scale[2])))
+        kind, scale = (
+            (Marker.CUBE if shape.kind == "box" else Marker.SPHERE),
+            2 * shape.half_extents,
+        )
+    marker = _marker(
+        marker_id,
+        kind,
+        shape.rgba,
+        stamp,
+        scale=Vector3(x=float(scale[0]), y=float(scale[1]), z=float(scale[2])),
+    )
     marker.ns = SCENE_NAMESPACE
     marker.text = shape.name
     marker.pose.position = _point(shape.position)
@@ -56,8 +76,9 @@ def scene_marker(marker_id: int, shape: Shape, stamp) -> Marker:
     return marker
 
 
-def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None,
-                 scene=()) -> MarkerArray:
+def plan_markers(
+    constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None, tip_path=None, scene=()
+) -> MarkerArray:
     """RCM sphere (diameter 2 x tolerance), safety sphere, port normal, start/goal tip spheres, the
     planned tip path and the scene (namespace rcm_planner_scene, ids from 100: table, patient body,
     obstacles).
@@ -65,12 +86,17 @@ def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None
     markers = [_sphere(0, constraint.point, 2 * constraint.tolerance, (1.0, 0.2, 0.2, 0.9), stamp)]
     optional = {}
     if constraint.safety_radius > 0:
-        optional[1] = _sphere(1, constraint.point, 2 * constraint.safety_radius, (0.2, 0.6, 1.0, 0.15), stamp)
+        optional[1] = _sphere(
+            1, constraint.point, 2 * constraint.safety_radius, (0.2, 0.6, 1.0, 0.15), stamp
+        )
     if constraint.has_orientation:
-        arrow = _marker(2, Marker.ARROW, (1.0, 0.8, 0.0, 1.0), stamp,
-                        scale=Vector3(x=0.005, y=0.01, z=0.02))
-        arrow.points = [_point(constraint.point),
-                        _point(constraint.point + ARROW_LENGTH * constraint.outward_normal)]
+        arrow = _marker(
+            2, Marker.ARROW, (1.0, 0.8, 0.0, 1.0), stamp, scale=Vector3(x=0.005, y=0.01, z=0.02)
+        )
+        arrow.points = [
+            _point(constraint.point),
+            _point(constraint.point + ARROW_LENGTH * constraint.outward_normal),
+        ]
         optional[2] = arrow
     if start_tip is not None:
         optional[3] = _sphere(3, start_tip, 0.015, (0.2, 0.9, 0.2, 0.9), stamp)
@@ -88,5 +114,7 @@ def plan_markers(constraint: RcmConstraint, stamp, start_tip=None, goal_tip=None
             gone.header.frame_id = FRAME
             gone.header.stamp = stamp
             markers.append(gone)
-    markers += [scene_marker(SCENE_FIRST_ID + i, obstacle.shape, stamp) for i, obstacle in enumerate(scene)]
+    markers += [
+        scene_marker(SCENE_FIRST_ID + i, obstacle.shape, stamp) for i, obstacle in enumerate(scene)
+    ]
     return MarkerArray(markers=markers)

@@ -1,22 +1,24 @@
 """planner_node: the RCM plan service, a thin ROS 2 adapter around rcm_planner.core.RcmPlanner.
 
 Service  /rcm_planner/plan           rcm_msgs/srv/PlanPath
-         /rcm_planner/plan_insertion rcm_msgs/srv/PlanInsertion (approach, insertion through the port,
-                                     RCM motion; or retraction)
-Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local: the last plan)
+         /rcm_planner/plan_insertion rcm_msgs/srv/PlanInsertion (approach, insertion through the
+                                     port, RCM motion; or retraction)
+Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local:
+                                     the last plan)
           /rcm_planner/markers       visualization_msgs/MarkerArray (frame world, transient local)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
 Subscribes /joint_states             sensor_msgs/JointState (start of requests with an empty start)
-Action client /iiwa/execute_trajectory rcm_msgs/action/ExecuteTrajectory, for requests with execute: true
-                                     (the response succeeds only once the controller finished the goal)
+Action client /iiwa/execute_trajectory rcm_msgs/action/ExecuteTrajectory, for requests with
+                                     execute: true (the response succeeds only once the controller
+                                     finished the goal)
 
-Parameters mirror config/planner_node.yaml (problem, default_planner, checks.*, planners.<name>.*, ...).
-Requests are served concurrently (reentrant callback group, multi-threaded executor). SIGINT and
-SIGTERM, however many, stop it cleanly.
+Parameters mirror config/planner_node.yaml (problem, default_planner, checks.*, planners.<name>.*,
+...). Requests are served concurrently (reentrant callback group, multi-threaded executor). SIGINT
+and SIGTERM, however many, stop it cleanly.
 """
+
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import time
@@ -28,94 +30,98 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rcm_msgs.srv import PlanInsertion, PlanPath
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from rcm_msgs.srv import PlanInsertion, PlanPath
+
 from .conversions import constraint_from_msg, metrics_to_msg, trajectory_to_msg
-from .core import ConstraintError, ErrorCode, PlannerSettings, PlanRequest, RcmPlanner, tool_geometry
+from .core import (
+    ConstraintError,
+    ErrorCode,
+    PlanRequest,
+    RcmPlanner,
+    tool_geometry,
+)
 from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
+from .node_support import declare_settings, spin_until, stop_on_signals, without_node_name
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-JOINT_STATE_MAX_AGE = 1.0     # s: an older joint state is not a current start
-JOINT_STATE_WAIT = 5.0        # s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
-SIMULATOR_SILENCE = 1.5       # s without /joint_states during an execution: the simulator stopped
-SPIN_TIMEOUT = 0.1            # s: the longest an executor waits before it checks for a stop
-
-
-def _flatten(prefix: str, values: dict) -> dict:
-    flat = {}
-    for key, value in values.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(f"{name}.", value))
-        else:
-            flat[name] = value
-    return flat
-
-
-def _nest(flat: dict) -> dict:
-    nested: dict = {}
-    for name, value in flat.items():
-        *parents, leaf = name.split(".")
-        level = nested
-        for parent in parents:
-            level = level.setdefault(parent, {})
-        level[leaf] = value
-    return nested
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+JOINT_STATE_MAX_AGE = 1.0  # s: an older joint state is not a current start
+# s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
+JOINT_STATE_WAIT = 5.0
+SIMULATOR_SILENCE = 1.5  # s without /joint_states during an execution: the simulator stopped
 
 
 class PlannerNode(Node):
     def __init__(self, state_listener_args: list[str] | None = None):
-        """state_listener_args: the command line's ROS arguments for the companion node that takes the
-        joint states (without the node-name remap, which would give it this node's name)."""
+        """state_listener_args: the command line's ROS arguments for the companion node that takes
+        the joint states (without the node-name remap, which would give it this node's name)."""
         super().__init__("planner_node")
-        defaults = PlannerSettings.load().as_dict()
-        for name, value in _flatten("", defaults).items():
-            self.declare_parameter(name, value)
-        values = {name: self.get_parameter(name).value for name in _flatten("", defaults)}
-        # rclpy ignores overrides of parameters nobody declared: a misspelt one would go unnoticed.
-        unknown = set(getattr(self, "_parameter_overrides", {})) - set(values) - {"use_sim_time"}
-        if unknown:
-            raise ValueError(f"unknown parameters {sorted(unknown)} (see config/planner_node.yaml)")
-        self.planner = RcmPlanner(PlannerSettings.from_dict(_nest(values)))
+        self.planner = RcmPlanner(declare_settings(self))
         self.insertion = InsertionPlanner(self.planner)
         self.robot = self.planner.robot
         self._robot_data = self.robot.create_data()
         self._active_constraint = self.planner.default_constraint
 
         self._state_lock = threading.Condition()
-        self._joint_state: tuple[float, np.ndarray] | None = None   # (receive time, positions)
+        self._joint_state: tuple[float, np.ndarray] | None = None  # (receive time, positions)
 
         requests = ReentrantCallbackGroup()
-        self._trajectory_pub = self.create_publisher(JointTrajectory, "/rcm_planner/trajectory", LATCHED)
+        self._trajectory_pub = self.create_publisher(
+            JointTrajectory, "/rcm_planner/trajectory", LATCHED
+        )
         self._markers_pub = self.create_publisher(MarkerArray, "/rcm_planner/markers", LATCHED)
         self._executor = TrajectoryExecutor(self, poll_future)
-        # The 100 Hz joint states live on a companion node spun by a single-threaded executor: rclpy's
-        # multi-threaded executor costs about a whole core at that message rate (measured), the
-        # single-threaded one a few percent. Requests stay concurrent on the multi-threaded one.
-        self.state_listener = Node(f"{self.get_name()}_joint_states", namespace=self.get_namespace(),
-                                   context=self.context, cli_args=state_listener_args,
-                                   use_global_arguments=False)
-        self._rcm_error_pub = self.state_listener.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
-        self.state_listener.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
+        # The 100 Hz joint states live on a companion node spun by a single-threaded executor:
+        # rclpy's multi-threaded executor costs about a whole core at that message rate (measured),
+        # the single-threaded one a few percent. Requests stay concurrent on the multi-threaded
+        # one.
+        self.state_listener = Node(
+            f"{self.get_name()}_joint_states",
+            namespace=self.get_namespace(),
+            context=self.context,
+            cli_args=state_listener_args,
+            use_global_arguments=False,
+        )
+        self._rcm_error_pub = self.state_listener.create_publisher(
+            Float64, "/rcm_planner/rcm_error", 10
+        )
+        self.state_listener.create_subscription(
+            JointState, "/joint_states", self._on_joint_state, 10
+        )
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
-        self.create_service(PlanInsertion, "/rcm_planner/plan_insertion", self._on_plan_insertion,
-                            callback_group=requests)
-        self._markers_pub.publish(plan_markers(self._active_constraint, self.get_clock().now().to_msg(),
-                                               scene=self.planner.problem.obstacles))
+        self.create_service(
+            PlanInsertion,
+            "/rcm_planner/plan_insertion",
+            self._on_plan_insertion,
+            callback_group=requests,
+        )
+        self._markers_pub.publish(
+            plan_markers(
+                self._active_constraint,
+                self.get_clock().now().to_msg(),
+                scene=self.planner.problem.obstacles,
+            )
+        )
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
-            f"{self.planner.settings.default_planner}, services /rcm_planner/plan, /rcm_planner/plan_insertion")
+            f"{self.planner.settings.default_planner}, services /rcm_planner/plan, "
+            "/rcm_planner/plan_insertion"
+        )
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
         index = {name: i for i, name in enumerate(msg.name)}
-        if any(name not in index for name in self.robot.joint_names) or len(msg.position) != len(msg.name):
+        if any(name not in index for name in self.robot.joint_names) or len(msg.position) != len(
+            msg.name
+        ):
             return
         q = np.array([msg.position[index[name]] for name in self.robot.joint_names])
         if not np.all(np.isfinite(q)):
@@ -125,35 +131,56 @@ class PlannerNode(Node):
             constraint = self._active_constraint
             self._state_lock.notify_all()
         base, tip = self._robot_data.tool(q)
-        self._rcm_error_pub.publish(Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance))
+        self._rcm_error_pub.publish(
+            Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance)
+        )
 
     def _current_start(self) -> tuple[np.ndarray | None, str]:
         with self._state_lock:
-            self._state_lock.wait_for(lambda: self._joint_state is not None and
-                                      time.monotonic() - self._joint_state[0] <= JOINT_STATE_MAX_AGE,
-                                      timeout=JOINT_STATE_WAIT)
+            self._state_lock.wait_for(
+                lambda: (
+                    self._joint_state is not None
+                    and time.monotonic() - self._joint_state[0] <= JOINT_STATE_MAX_AGE
+                ),
+                timeout=JOINT_STATE_WAIT,
+            )
             state = self._joint_state
         if state is None:
-            return None, f"no /joint_states received within {JOINT_STATE_WAIT:g} s (is the simulator running?)"
+            return (
+                None,
+                f"no /joint_states received within {JOINT_STATE_WAIT:g} s "
+                "(is the simulator running?)",
+            )
         age = time.monotonic() - state[0]
         if age > JOINT_STATE_MAX_AGE:
             return None, f"the last /joint_states is {age:.1f} s old (is the simulator running?)"
         return state[1], ""
 
     # -- the service ----------------------------------------------------------------------------
-    def _on_plan(self, request: PlanPath.Request, response: PlanPath.Response) -> PlanPath.Response:
-        return self._answer(f"plan {request.planner or self.planner.settings.default_planner}", self._serve,
-                            request, response)
+    def _on_plan(
+        self, request: PlanPath.Request, response: PlanPath.Response
+    ) -> PlanPath.Response:
+        return self._answer(
+            f"plan {request.planner or self.planner.settings.default_planner}",
+            self._serve,
+            request,
+            response,
+        )
 
-    def _on_plan_insertion(self, request: PlanInsertion.Request,
-                           response: PlanInsertion.Response) -> PlanInsertion.Response:
-        return self._answer("retraction" if request.retract else "insertion", self._serve_insertion,
-                            request, response)
+    def _on_plan_insertion(
+        self, request: PlanInsertion.Request, response: PlanInsertion.Response
+    ) -> PlanInsertion.Response:
+        return self._answer(
+            "retraction" if request.retract else "insertion",
+            self._serve_insertion,
+            request,
+            response,
+        )
 
     def _answer(self, what: str, serve, request, response):
         try:
             serve(request, response)
-        except Exception as error:   # a bug must not take the service down: report it
+        except Exception as error:  # a bug must not take the service down: report it
             self.get_logger().error(f"{what} request failed unexpectedly: {error!r}")
             response.success, response.error_code = False, int(ErrorCode.INVALID_REQUEST)
             response.message = f"internal error: {error!r}"
@@ -180,48 +207,82 @@ class PlannerNode(Node):
             if start is None:
                 return self._fail(response, ErrorCode.NO_JOINT_STATE, f"start is empty and {why}")
         tip = request.goal_tip
-        goal_tip = None if len(request.goal) or (tip.x, tip.y, tip.z) == (0.0, 0.0, 0.0) else [tip.x, tip.y, tip.z]
+        goal_tip = (
+            None
+            if len(request.goal) or (tip.x, tip.y, tip.z) == (0.0, 0.0, 0.0)
+            else [tip.x, tip.y, tip.z]
+        )
         return constraint, start, goal_tip
 
     def _serve(self, request: PlanPath.Request, response: PlanPath.Response) -> None:
         if (inputs := self._inputs(request, response)) is None:
             return
         constraint, start, goal_tip = inputs
-        result = self.planner.plan(PlanRequest(
-            planner=request.planner, start=start, goal=np.array(request.goal) if len(request.goal) else None,
-            goal_tip=goal_tip, constraint=constraint, max_iterations=request.max_iterations,
-            step_size=request.step_size, goal_tolerance=request.goal_tolerance, time_limit=request.time_limit,
-            seed=request.seed))
+        result = self.planner.plan(
+            PlanRequest(
+                planner=request.planner,
+                start=start,
+                goal=np.array(request.goal) if len(request.goal) else None,
+                goal_tip=goal_tip,
+                constraint=constraint,
+                max_iterations=request.max_iterations,
+                step_size=request.step_size,
+                goal_tolerance=request.goal_tolerance,
+                time_limit=request.time_limit,
+                seed=request.seed,
+            )
+        )
         self._respond(request, response, result, constraint)
 
-    def _serve_insertion(self, request: PlanInsertion.Request, response: PlanInsertion.Response) -> None:
-        response.port_crossing_time = -1.0   # until a plan says otherwise
+    def _serve_insertion(
+        self, request: PlanInsertion.Request, response: PlanInsertion.Response
+    ) -> None:
+        response.port_crossing_time = -1.0  # until a plan says otherwise
         if (inputs := self._inputs(request, response)) is None:
             return
         constraint, start, goal_tip = inputs
-        result = self.insertion.plan(InsertionRequest(
-            start=start, constraint=constraint, approach_distance=request.approach_distance,
-            insertion_depth=request.insertion_depth, goal=np.array(request.goal) if len(request.goal) else None,
-            goal_tip=goal_tip, planner=request.planner, retract=request.retract, seed=request.seed,
-            time_limit=request.time_limit))
+        result = self.insertion.plan(
+            InsertionRequest(
+                start=start,
+                constraint=constraint,
+                approach_distance=request.approach_distance,
+                insertion_depth=request.insertion_depth,
+                goal=np.array(request.goal) if len(request.goal) else None,
+                goal_tip=goal_tip,
+                planner=request.planner,
+                retract=request.retract,
+                seed=request.seed,
+                time_limit=request.time_limit,
+            )
+        )
         if result.success:
-            response.phase_names, response.phase_starts = list(result.phase_names), list(result.phase_starts)
+            response.phase_names, response.phase_starts = (
+                list(result.phase_names),
+                list(result.phase_starts),
+            )
             response.port_crossing_time = result.port_crossing_time
         self._respond(request, response, result, constraint)
 
     def _respond(self, request, response, result, constraint) -> None:
-        """Fill the response of a plan or insertion result; publish and execute a successful plan."""
+        """Fill the response of a plan or insertion result; publish and execute a successful
+        plan."""
         response.metrics = metrics_to_msg(result.metrics)
         if not result.success:
             return self._fail(response, result.code, result.message)
         trajectory = trajectory_to_msg(result.trajectory, self.robot.joint_names)
         trajectory.header.stamp = self.get_clock().now().to_msg()
         response.trajectory = trajectory
-        response.success, response.error_code, response.message = True, int(ErrorCode.SUCCESS), result.message
+        response.success, response.error_code, response.message = (
+            True,
+            int(ErrorCode.SUCCESS),
+            result.message,
+        )
         constraint = self.planner.request_constraint(constraint)
         self._publish_plan(result.trajectory, trajectory, constraint)
         if request.execute:
-            outcome = self._executor.execute(trajectory, constraint.point, self._simulator_silence())
+            outcome = self._executor.execute(
+                trajectory, constraint.point, self._simulator_silence()
+            )
             response.message += f"; {outcome.describe()}"
             if not outcome.succeeded:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
@@ -232,9 +293,16 @@ class PlannerNode(Node):
         data = self.robot.create_data()
         tips = np.array([data.tool(q)[1] for q in timed.positions])
         self._trajectory_pub.publish(trajectory)
-        self._markers_pub.publish(plan_markers(constraint, trajectory.header.stamp, start_tip=tips[0],
-                                               goal_tip=tips[-1], tip_path=tips,
-                                               scene=self.planner.problem.obstacles))
+        self._markers_pub.publish(
+            plan_markers(
+                constraint,
+                trajectory.header.stamp,
+                start_tip=tips[0],
+                goal_tip=tips[-1],
+                tip_path=tips,
+                scene=self.planner.problem.obstacles,
+            )
+        )
 
     def _simulator_silence(self):
         """A watchdog for an execution: a killed simulator sends no result (and DDS may take many
@@ -246,6 +314,7 @@ class PlannerNode(Node):
             if watching and age > SIMULATOR_SILENCE:
                 return f"simulator stopped during execution (no /joint_states for {age:.1f} s)"
             return ""
+
         return silence
 
     def _joint_state_age(self) -> float:
@@ -254,52 +323,21 @@ class PlannerNode(Node):
         return float("inf") if state is None else time.monotonic() - state[0]
 
 
-def stop_on_signals() -> threading.Event:
-    """Set by SIGINT or SIGTERM, however many arrive: the node then stops between two callbacks."""
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    return stop
-
-
-def spin_until(executor, stop: threading.Event) -> None:
-    while not stop.is_set():
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-
-
-def without_node_name(argv: list[str]) -> list[str]:
-    """The ROS arguments of a command line (`--ros-args ... [--]`) without a node-name remap
-    (`-r __node:=NAME`, as `ros2 launch` gives for name=): for a second node of the process, which
-    must keep a name of its own."""
-    kept, inside, i = [], False, 0
-    while i < len(argv):
-        arg = argv[i]
-        if arg == "--ros-args":
-            inside = True
-        elif arg == "--":
-            inside = False
-        elif inside and arg in ("-r", "--remap") and argv[i + 1:i + 2] and argv[i + 1].startswith("__node:="):
-            i += 2
-            continue
-        elif inside:
-            kept.append(arg)
-        i += 1
-    return ["--ros-args", *kept] if kept else []
-
-
 def main(args=None) -> int:
     argv = sys.argv if args is None else args
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     try:
         node = PlannerNode(without_node_name(argv))
-    except ValueError as error:   # bad parameters or problem file: one clear line, no traceback
+    except ValueError as error:  # bad parameters or problem file: one clear line, no traceback
         rclpy.logging.get_logger("planner_node").fatal(f"cannot start: {error}")
         rclpy.try_shutdown()
         return 1
     states = SingleThreadedExecutor()
     states.add_node(node.state_listener)
-    listener = threading.Thread(target=spin_until, args=(states, stop), name="joint_states", daemon=True)
+    listener = threading.Thread(
+        target=spin_until, args=(states, stop), name="joint_states", daemon=True
+    )
     listener.start()
     executor = MultiThreadedExecutor(num_threads=6)
     executor.add_node(node)

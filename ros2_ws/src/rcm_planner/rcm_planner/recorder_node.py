@@ -7,12 +7,11 @@ messages are stored as they arrive, never deserialized. ~/start and ~/stop (std_
 and close a bag; a clean stop (~/stop, Ctrl-C, SIGTERM) finalises it, and after a SIGKILL every
 chunk flushed before it stays readable (`rcm bag repair`).
 """
+
 from __future__ import annotations
 
 import functools
-import signal
 import sys
-import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -31,20 +30,35 @@ from std_srvs.srv import Trigger
 
 from .bag.definitions import DefinitionError, message_class, message_definition, type_hash
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriter, Topic, qos_profile
+from .node_support import stop_on_signals
 
-DEFAULT_TOPICS = ["/joint_states", "/rcm_planner/markers", "/rcm_planner/trajectory", "/rcm_planner/rcm_error",
-                  "/iiwa/joint_trajectory", "/iiwa/active_trajectory", "/iiwa/trajectory_status",
-                  "/robot_description"]
+DEFAULT_TOPICS = [
+    "/joint_states",
+    "/rcm_planner/markers",
+    "/rcm_planner/trajectory",
+    "/rcm_planner/rcm_error",
+    "/iiwa/joint_trajectory",
+    "/iiwa/active_trajectory",
+    "/iiwa/trajectory_status",
+    "/robot_description",
+]
 # Room for the messages that arrive while a chunk is compressed and written.
 SUBSCRIPTION_DEPTH = 100
 
 
 def offered_qos(profile: QoSProfile) -> dict:
     """A publisher's QoS as rosbag2 stores it (rclpy's policy names are rmw's, upper case)."""
-    return qos_profile(profile.history.name.lower(), profile.depth, profile.reliability.name.lower(),
-                       profile.durability.name.lower(), profile.deadline.nanoseconds, profile.lifespan.nanoseconds,
-                       profile.liveliness.name.lower(), profile.liveliness_lease_duration.nanoseconds,
-                       profile.avoid_ros_namespace_conventions)
+    return qos_profile(
+        profile.history.name.lower(),
+        profile.depth,
+        profile.reliability.name.lower(),
+        profile.durability.name.lower(),
+        profile.deadline.nanoseconds,
+        profile.lifespan.nanoseconds,
+        profile.liveliness.name.lower(),
+        profile.liveliness_lease_duration.nanoseconds,
+        profile.avoid_ros_namespace_conventions,
+    )
 
 
 def _range(low, high) -> dict:
@@ -56,24 +70,46 @@ def _range(low, high) -> dict:
 # name: (default, description, allowed range)
 PARAMETERS = {
     "topics": (DEFAULT_TOPICS, "topics to record (read at each start)", {}),
-    "output_dir": ("", "bag directory to create at each start; empty: out/bags/<timestamp> (relative "
-                       "to the working directory)", {}),
+    "output_dir": (
+        "",
+        "bag directory to create at each start; empty: out/bags/<timestamp> "
+        "(relative "
+        "to the working directory)",
+        {},
+    ),
     "record_on_start": (True, "open a bag at start-up", {}),
-    "max_bag_size": (0, "bytes: continue in a new .mcap file beyond this size (0: never)", _range(0, 2**63 - 1)),
-    "max_bag_duration": (0.0, "s: continue in a new .mcap file after this long (0: never)", _range(0.0, 1e9)),
+    "max_bag_size": (
+        0,
+        "bytes: continue in a new .mcap file beyond this size (0: never)",
+        _range(0, 2**63 - 1),
+    ),
+    "max_bag_duration": (
+        0.0,
+        "s: continue in a new .mcap file after this long (0: never)",
+        _range(0.0, 1e9),
+    ),
     "compression": ("zstd", f"MCAP chunk compression: {', '.join(COMPRESSIONS)}", {}),
     "chunk_size": (DEFAULT_CHUNK_SIZE, "bytes of messages per MCAP chunk", _range(1, 2**31)),
-    "flush_interval": (1.0, "s between flushes to the file: what a crash can lose", _range(0.01, 60.0)),
-    "discovery_interval": (0.25, "s between looks at the graph for new topics", _range(0.01, 60.0)),
+    "flush_interval": (
+        1.0,
+        "s between flushes to the file: what a crash can lose",
+        _range(0.01, 60.0),
+    ),
+    "discovery_interval": (
+        0.25,
+        "s between looks at the graph for new topics",
+        _range(0.01, 60.0),
+    ),
 }
 
 
 class RecorderNode(Node):
-
     def __init__(self):
         super().__init__("recorder_node")
         for name, (default, description, allowed) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description, **allowed))
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=description, **allowed)
+            )
         self._writer: BagWriter | None = None
         self._topics: list[str] = []  # fully qualified, of the open bag
         self._recorded: dict[str, Subscription] = {}
@@ -108,9 +144,13 @@ class RecorderNode(Node):
         except NameValidationException as error:
             raise ValueError(f"bad name in topics: {error}") from None
         topics = [self.resolve_topic_name(name) for name in names]  # as the graph names them
-        self._writer = BagWriter(self._bag_path(self._param("output_dir")), compression=self._param("compression"),
-                                 chunk_size=self._param("chunk_size"), max_file_size=self._param("max_bag_size"),
-                                 max_file_duration=self._param("max_bag_duration"))
+        self._writer = BagWriter(
+            self._bag_path(self._param("output_dir")),
+            compression=self._param("compression"),
+            chunk_size=self._param("chunk_size"),
+            max_file_size=self._param("max_bag_size"),
+            max_file_duration=self._param("max_bag_duration"),
+        )
         self._topics, self._failure = topics, ""
         self._unrecordable.clear()
         self.get_logger().info(f"recording to {self._writer.path}")
@@ -148,7 +188,9 @@ class RecorderNode(Node):
         return writer
 
     def _discover(self) -> None:
-        missing = [t for t in self._topics if t not in self._recorded and t not in self._unrecordable]
+        missing = [
+            t for t in self._topics if t not in self._recorded and t not in self._unrecordable
+        ]
         if self._writer is None or not missing:
             return
         types = dict(self.get_topic_names_and_types())
@@ -161,40 +203,58 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, type_names: list[str], publishers) -> None:
         type_name = type_names[0]
         if len(type_names) > 1:
-            self.get_logger().warning(f"{topic} has several types {type_names}: recording {type_name}")
+            self.get_logger().warning(
+                f"{topic} has several types {type_names}: recording {type_name}"
+            )
         try:
             definition = message_definition(type_name)
             msg_type = message_class(type_name)
             # The hash the publisher announces; the generated one if it announces none.
             announced = [str(p.topic_type_hash) for p in publishers if p.topic_type == type_name]
-            digest = next((h for h in announced if h.startswith("RIHS")), None) or type_hash(type_name)
+            digest = next((h for h in announced if h.startswith("RIHS")), None) or type_hash(
+                type_name
+            )
         except DefinitionError as error:
             self._unrecordable.add(topic)
             self.get_logger().error(f"cannot record {topic} ({type_name}): {error}")
             return
         profiles = [p.qos_profile for p in publishers]
         qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=SUBSCRIPTION_DEPTH,
             # Best effort connects to every publisher; reliable only if all offer it.
             reliability=ReliabilityPolicy.RELIABLE
-            if all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles) else ReliabilityPolicy.BEST_EFFORT,
+            if all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+            else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL
-            if any(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles) else DurabilityPolicy.VOLATILE)
-        self._writer.add_topic(Topic(topic, type_name, definition, digest, [offered_qos(p) for p in profiles]))
+            if any(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
+            else DurabilityPolicy.VOLATILE,
+        )
+        self._writer.add_topic(
+            Topic(topic, type_name, definition, digest, [offered_qos(p) for p in profiles])
+        )
         self._recorded[topic] = self.create_subscription(
-            msg_type, topic, functools.partial(self._record, topic), qos, raw=True)
+            msg_type, topic, functools.partial(self._record, topic), qos, raw=True
+        )
         self.get_logger().info(f"recording {topic} ({type_name}, {qos.durability.name.lower()})")
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
         if self._writer is None:
             return
-        if self._sim_time:  # like rosbag2: the node's clock, so a faster-than-real-time run keeps its pace
+        if (
+            self._sim_time
+        ):  # like rosbag2: the node's clock, so a faster-than-real-time run keeps its pace
             log_time = self.get_clock().now().nanoseconds
         else:  # the DDS reception time: exact even when the executor is busy
             log_time = info.get("received_timestamp") or time.time_ns()
         try:
-            self._writer.write(topic, data, log_time, info.get("source_timestamp") or log_time,
-                               (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF)
+            self._writer.write(
+                topic,
+                data,
+                log_time,
+                info.get("source_timestamp") or log_time,
+                (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF,
+            )
         except BagError as error:
             self._fail(error)
 
@@ -209,8 +269,11 @@ class RecorderNode(Node):
         """A write failed (disk full, file gone): stop this bag, keep serving."""
         writer = self._detach()
         writer.abort()
-        self._failure = (f"recording to {writer.path} stopped: {error} ({writer.message_count} messages before; "
-                         f"`rcm bag repair {writer.path}` finishes what reached the disk)")
+        self._failure = (
+            f"recording to {writer.path} stopped: {error} ({writer.message_count} "
+            "messages before; "
+            f"`rcm bag repair {writer.path}` finishes what reached the disk)"
+        )
         self.get_logger().error(self._failure)
 
     def _on_start(self, request, response):
@@ -243,12 +306,12 @@ def main(args=None):
     # finalised while the node is still up (rclpy's own handlers would invalidate the context
     # under a running callback).
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = stop_on_signals()
     try:
         node = RecorderNode()
-    except ParameterException as error:  # e.g. max_bag_duration:=10 (an integer), flush_interval:=0.0
+    except (
+        ParameterException
+    ) as error:  # e.g. max_bag_duration:=10 (an integer), flush_interval:=0.0
         print(f"recorder_node: {error}", file=sys.stderr)
         rclpy.shutdown()
         return 2

@@ -6,34 +6,59 @@
 
 each with `handler(args) -> exit code` (0 ok, 1 the bag cannot be used, 2 bad arguments).
 """
+
 from __future__ import annotations
 
 import sys
 
 
 def add_bag_commands(subparsers) -> None:
-    replay = subparsers.add_parser("replay", help="republish a bag's messages on their topics, with their "
-                                                  "original timing (scaled) and QoS")
+    replay = subparsers.add_parser(
+        "replay",
+        help="republish a bag's messages on their topics, "
+        "with their "
+        "original timing (scaled) and QoS",
+    )
     replay.add_argument("bag", help="bag directory or .mcap file")
-    replay.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    replay.add_argument(
+        "--rate", type=float, default=1.0, help="playback speed factor (default 1)"
+    )
     replay.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
-    replay.add_argument("--start-offset", type=float, default=0.0, metavar="S",
-                        help="start S seconds into the bag (latched topics get their last message before)")
-    replay.add_argument("--wait-for-subscribers", type=float, default=1.0, metavar="S",
-                        help="wait up to S seconds for a subscriber on every topic before playing (default 1)")
+    replay.add_argument(
+        "--start-offset",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start S seconds into the bag (latched topics get their last message before)",
+    )
+    replay.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every topic before playing (default 1)",
+    )
     replay.set_defaults(handler=_replay)
 
-    inspect = subparsers.add_parser("inspect", help="topics, types, counts, duration; for a recorded "
-                                                    "execution the RCM and joint tracking errors")
+    inspect = subparsers.add_parser(
+        "inspect",
+        help="topics, types, counts, duration; for a "
+        "recorded "
+        "execution the RCM and joint tracking errors",
+    )
     inspect.add_argument("bag", help="bag directory or .mcap file")
-    inspect.add_argument("--problem", default="seed_strict", help="problem whose RCM point and tolerance apply")
+    inspect.add_argument(
+        "--problem", default="seed_strict", help="problem whose RCM point and tolerance apply"
+    )
     inspect.set_defaults(handler=_inspect)
 
     bag = subparsers.add_parser("bag", help="bag maintenance")
     bag_commands = bag.add_subparsers(dest="bag_command", required=True)
-    repair = bag_commands.add_parser("repair", help="finish a bag whose recorder was killed: summary, "
-                                                    "indexes, statistics, metadata.yaml")
+    repair = bag_commands.add_parser(
+        "repair",
+        help="finish a bag whose recorder was killed: summary, indexes, statistics, metadata.yaml",
+    )
     repair.add_argument("path", help="bag directory (or one of its .mcap files)")
     repair.set_defaults(handler=_repair)
 
@@ -46,8 +71,16 @@ def _fail(command: str, error: Exception, code: int) -> int:
 def _replay(args) -> int:
     from .replay import replay
     from .writer import BagError
+
     try:
-        count = replay(args.bag, args.rate, args.loop, args.topics, args.start_offset, args.wait_for_subscribers)
+        count = replay(
+            args.bag,
+            args.rate,
+            args.loop,
+            args.topics,
+            args.start_offset,
+            args.wait_for_subscribers,
+        )
     except BagError as error:
         return _fail("replay", error, 1)
     except ValueError as error:
@@ -60,6 +93,7 @@ def _inspect(args) -> int:
     from .inspection import report
     from .reader import BagReader
     from .writer import BagError
+
     try:
         print(report(BagReader(args.bag), args.problem))
     except BagError as error:
@@ -72,6 +106,7 @@ def _inspect(args) -> int:
 def _repair(args) -> int:
     from .repair import repair_bag
     from .writer import BagError
+
     try:
         result = repair_bag(args.path)
     except BagError as error:
@@ -79,8 +114,11 @@ def _repair(args) -> int:
     for name in result.repaired:
         print(f"finished {name}")
     if result.repaired:
-        print(f"recovered {result.recovered} messages; dropped {result.dropped_bytes} bytes of unfinished "
-              f"data" + (f" and {result.bad_chunks} damaged chunks" if result.bad_chunks else ""))
+        print(
+            f"recovered {result.recovered} messages; dropped {result.dropped_bytes} bytes of "
+            "unfinished "
+            f"data" + (f" and {result.bad_chunks} damaged chunks" if result.bad_chunks else "")
+        )
     else:
         print("every file was finished already")
     print(f"wrote {result.path / 'metadata.yaml'}: {result.message_count} messages")

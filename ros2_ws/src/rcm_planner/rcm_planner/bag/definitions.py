@@ -1,16 +1,18 @@
-"""Message definitions and type hashes of installed interfaces as rosbag2 stores them; their classes.
+"""Message definitions and type hashes of installed interfaces as rosbag2 stores them; their
+classes.
 
 rosbag2 (Jazzy, LocalMessageDefinitionSource) puts in an MCAP schema of encoding `ros2msg` the
 type's .msg file verbatim, then for every dependency not yet included (depth first, in sorted
 order) a newline, a line of 80 '=', `MSG: pkg/Type` and that type's .msg file. Readers such as
 Foxglove and mcap-ros2-support split the text on those lines.
 """
+
 from __future__ import annotations
 
 import importlib
 import json
 import re
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -19,8 +21,23 @@ SEPARATOR = "=" * 80
 # The field type at the start of a .msg line ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), as rosbag2
 # matches it; comment lines start with '#' and never match.
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-               "int32", "uint32", "int64", "uint64", "string", "wstring"}
+_PRIMITIVES = {
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 _TYPE_NAME = re.compile(r"^([a-zA-Z]\w*)/(?:msg/)?([a-zA-Z]\w*)$")
 
 
@@ -47,7 +64,7 @@ def _interface_file(msgtype: str, suffix: str) -> Path:
     return path
 
 
-@lru_cache(maxsize=None)
+@cache
 def _msg_text(msgtype: str) -> str:
     return _interface_file(msgtype, ".msg").read_text()
 
@@ -57,7 +74,7 @@ def _dependencies(text: str, package: str) -> list[str]:
     return sorted(name if "/" in name else f"{package}/{name}" for name in names)
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_definition(msgtype: str) -> str:
     """The full `ros2msg` text of `msgtype` ('pkg/msg/Type') with all its dependencies."""
     seen: set[str] = set()
@@ -73,7 +90,7 @@ def message_definition(msgtype: str) -> str:
     return expand(msgtype)
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(msgtype: str) -> str:
     """The RIHS01 type hash of `msgtype` that rosidl generated (share/<pkg>/msg/<Type>.json)."""
     package, name = _split(msgtype)

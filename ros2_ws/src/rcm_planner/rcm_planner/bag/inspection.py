@@ -1,9 +1,10 @@
 """`rcm inspect`: what a bag holds and, for a recorded execution, how well the robot kept the RCM
 and followed the commanded trajectory."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 
@@ -19,6 +20,7 @@ class Execution:
     """The joint states recorded while trajectories were executing (all of them if the bag has no
     trajectory), their RCM error [m] and, against the trajectories, their tracking error [rad]
     (max and mean over all joints and samples)."""
+
     trajectories: int
     samples: int
     rcm_max: float
@@ -52,14 +54,21 @@ def _joint_states(reader: BagReader, joint_names) -> tuple[np.ndarray, np.ndarra
     return np.array(times, dtype=np.int64), np.array(positions).reshape(-1, len(joint_names))
 
 
-def _trajectories(reader: BagReader, joint_names, origin: int) -> list[tuple[np.ndarray, np.ndarray]]:
+def _trajectories(
+    reader: BagReader, joint_names, origin: int
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per executed trajectory: its point times [s since `origin` ns] (its start stamp plus
     time_from_start, in the joint states' clock) and positions."""
     result = []
     for _, _, message in reader.decoded([TRAJECTORY]):
         started = (_stamp(message.header) - origin) * 1e-9
-        points = [(started + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
-                   _ordered(message.joint_names, p.positions, joint_names)) for p in message.points]
+        points = [
+            (
+                started + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
+                _ordered(message.joint_names, p.positions, joint_names),
+            )
+            for p in message.points
+        ]
         if points and all(q is not None for _, q in points):
             result.append((np.array([t for t, _ in points]), np.array([q for _, q in points])))
     return result
@@ -74,20 +83,33 @@ def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
         return None
     from ..core import JOINT_NAMES, RobotModel, tool_geometry
+
     stamps, positions = _joint_states(reader, JOINT_NAMES)
     origin = int(stamps[0]) if len(stamps) else 0
     times = (stamps - origin) * 1e-9
-    trajectories = _trajectories(reader, JOINT_NAMES, origin) if _has(reader, TRAJECTORY, TRAJECTORY_TYPE) else []
+    trajectories = (
+        _trajectories(reader, JOINT_NAMES, origin)
+        if _has(reader, TRAJECTORY, TRAJECTORY_TYPE)
+        else []
+    )
     errors = []
     if trajectories:
         # A trajectory runs from its first point until its last, or until the next one arrives.
         inside = np.zeros(len(times), dtype=bool)
         for k, (point_times, reference) in enumerate(trajectories):
-            end = point_times[-1] if k + 1 == len(trajectories) else min(point_times[-1], trajectories[k + 1][0][0])
+            end = (
+                point_times[-1]
+                if k + 1 == len(trajectories)
+                else min(point_times[-1], trajectories[k + 1][0][0])
+            )
             window = (times >= point_times[0]) & (times <= end)
             inside |= window
-            interpolated = np.column_stack([np.interp(times[window], point_times, reference[:, j])
-                                            for j in range(len(JOINT_NAMES))])
+            interpolated = np.column_stack(
+                [
+                    np.interp(times[window], point_times, reference[:, j])
+                    for j in range(len(JOINT_NAMES))
+                ]
+            )
             errors.append(np.abs(positions[window] - interpolated))
         times, positions = times[inside], positions[inside]
     if not len(times):
@@ -105,22 +127,27 @@ def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
 def report(reader: BagReader, problem: str = "seed_strict") -> str:
     """The text of `rcm inspect`; `problem` gives the RCM point and tolerance."""
     size = sum(path.stat().st_size for path in reader.files)
-    start = datetime.fromtimestamp(reader.start * 1e-9, timezone.utc).isoformat(timespec="milliseconds")
-    lines = [f"bag:       {reader.path} ({len(reader.files)} file{'s' * (len(reader.files) > 1)}, "
-             f"{size / 1024:.1f} KiB)",
-             f"start:     {start}",
-             f"duration:  {reader.duration:.3f} s",
-             f"messages:  {reader.message_count}",
-             "topics:"]
+    start = datetime.fromtimestamp(reader.start * 1e-9, UTC).isoformat(timespec="milliseconds")
+    lines = [
+        f"bag:       {reader.path} ({len(reader.files)} file{'s' * (len(reader.files) > 1)}, "
+        f"{size / 1024:.1f} KiB)",
+        f"start:     {start}",
+        f"duration:  {reader.duration:.3f} s",
+        f"messages:  {reader.message_count}",
+        "topics:",
+    ]
     width = max((len(name) for name in reader.topics), default=0)
     type_width = max((len(topic.type) for topic in reader.topics.values()), default=0)
     for name, topic in sorted(reader.topics.items()):
         latched = any(q.get("durability") == "transient_local" for q in topic.offered_qos_profiles)
-        lines.append(f"  {name:<{width}}  {topic.type:<{type_width}}  {reader.counts[name]:>7}"
-                     + ("  latched" if latched else ""))
+        lines.append(
+            f"  {name:<{width}}  {topic.type:<{type_width}}  {reader.counts[name]:>7}"
+            + ("  latched" if latched else "")
+        )
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
         return "\n".join(lines)
     from ..core import load_problem
+
     constraint = load_problem(problem).constraint
     executed = execution(reader, constraint.point)
     if executed is None:
@@ -128,13 +155,20 @@ def report(reader: BagReader, problem: str = "seed_strict") -> str:
         return "\n".join(lines)
     if executed.trajectories:
         plural = "y" if executed.trajectories == 1 else "ies"
-        lines.append(f"execution: {executed.trajectories} trajector{plural} on {TRAJECTORY}, "
-                     f"{executed.samples} joint states while executing")
+        lines.append(
+            f"execution: {executed.trajectories} trajector{plural} on {TRAJECTORY}, "
+            f"{executed.samples} joint states while executing"
+        )
     else:
         lines.append(f"joint states: {executed.samples} (no trajectory on {TRAJECTORY})")
-    lines.append(f"  RCM error ({problem}, tolerance {constraint.tolerance * 1e3:.2f} mm): "
-                 f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm")
+    lines.append(
+        f"  RCM error ({problem}, tolerance {constraint.tolerance * 1e3:.2f} mm): "
+        f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm"
+    )
     if executed.tracking_max is not None:
-        lines.append(f"  joint tracking: max {executed.tracking_max:.4f} rad ({executed.worst_joint}), "
-                     f"mean {executed.tracking_mean:.4f} rad")
+        lines.append(
+            f"  joint tracking: max {executed.tracking_max:.4f} rad "
+            f"({executed.worst_joint}), "
+            f"mean {executed.tracking_mean:.4f} rad"
+        )
     return "\n".join(lines)

@@ -1,13 +1,14 @@
 """Reading rosbag2 MCAP bags without ROS: topics and counts from the MCAP summaries, messages in
 log-time order across the bag's files, decoded (mcap-ros2-support) from the bag's own schemas."""
+
 from __future__ import annotations
 
 import heapq
 import re
 import struct
 from collections import Counter
-from pathlib import Path
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import NamedTuple
 
 import yaml
@@ -32,9 +33,14 @@ def topic_from_channel(channel: Channel, schema: Schema | None) -> Topic:
         qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "")) or []
     except yaml.YAMLError:
         qos = []  # unreadable QoS: play with defaults, as rosbag2 does
-    return Topic(channel.topic, schema.name if schema else "", schema.data.decode() if schema else "",
-                 channel.metadata.get("topic_type_hash", ""), qos if isinstance(qos, list) else [],
-                 channel.message_encoding)
+    return Topic(
+        channel.topic,
+        schema.name if schema else "",
+        schema.data.decode() if schema else "",
+        channel.metadata.get("topic_type_hash", ""),
+        qos if isinstance(qos, list) else [],
+        channel.message_encoding,
+    )
 
 
 def _index(path: Path) -> int:
@@ -43,7 +49,8 @@ def _index(path: Path) -> int:
 
 
 def mcap_files(bag_dir: Path) -> list[Path]:
-    """The .mcap files of a bag directory in recording order (<name>_0.mcap, <name>_1.mcap, ...)."""
+    """The .mcap files of a bag directory in recording order (<name>_0.mcap, <name>_1.mcap,
+    ...)."""
     return sorted(Path(bag_dir).glob("*.mcap"), key=lambda p: (_index(p), p.name))
 
 
@@ -60,19 +67,35 @@ def summarize(path: Path) -> tuple[FileInfo, dict[str, Topic]]:
             summary = None
     if summary is None or summary.statistics is None:
         if being_written(path):
-            raise BagError(f"{path} is being recorded: its summary is written when the recorder stops")
-        raise BagError(f"{path} is not a finished MCAP file (no summary): a recorder that was killed "
-                       f"leaves it so; `rcm bag repair {path.parent}` finishes it")
+            raise BagError(
+                f"{path} is being recorded: its summary is written when the recorder stops"
+            )
+        raise BagError(
+            f"{path} is not a finished MCAP file (no summary): a recorder that was "
+            "killed "
+            f"leaves it so; `rcm bag repair {path.parent}` finishes it"
+        )
     stats = summary.statistics
-    topics = {c.topic: topic_from_channel(c, summary.schemas.get(c.schema_id)) for c in summary.channels.values()}
-    counts = Counter({summary.channels[i].topic: n for i, n in stats.channel_message_counts.items()
-                      if i in summary.channels})
-    info = FileInfo(path.name, stats.message_count, stats.message_start_time, stats.message_end_time, counts)
+    topics = {
+        c.topic: topic_from_channel(c, summary.schemas.get(c.schema_id))
+        for c in summary.channels.values()
+    }
+    counts = Counter(
+        {
+            summary.channels[i].topic: n
+            for i, n in stats.channel_message_counts.items()
+            if i in summary.channels
+        }
+    )
+    info = FileInfo(
+        path.name, stats.message_count, stats.message_start_time, stats.message_end_time, counts
+    )
     return info, topics
 
 
 class BagReader:
-    """A bag: a rosbag2 directory (its metadata.yaml, if any, names the files) or one .mcap file."""
+    """A bag: a rosbag2 directory (its metadata.yaml, if any, names the files) or one .mcap
+    file."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -102,25 +125,34 @@ class BagReader:
         if not metadata.is_file():
             return []
         try:
-            names = yaml.safe_load(metadata.read_text())["rosbag2_bagfile_information"]["relative_file_paths"]
+            names = yaml.safe_load(metadata.read_text())["rosbag2_bagfile_information"][
+                "relative_file_paths"
+            ]
             return [self.path / Path(name).name for name in names]
         except (OSError, yaml.YAMLError, KeyError, TypeError) as error:
-            raise BagError(f"{metadata} is not rosbag2 metadata ({error}): `rcm bag repair "
-                           f"{self.path}` rewrites it") from None
+            raise BagError(
+                f"{metadata} is not rosbag2 metadata ({error}): `rcm bag repair "
+                f"{self.path}` rewrites it"
+            ) from None
 
     @property
     def duration(self) -> float:
         return (self.end - self.start) * 1e-9
 
-    def messages(self, topics: Iterable[str] | None = None, start_time: int | None = None) -> Iterator[BagMessage]:
+    def messages(
+        self, topics: Iterable[str] | None = None, start_time: int | None = None
+    ) -> Iterator[BagMessage]:
         """Messages (optionally of `topics`, from log time `start_time` on) in log-time order."""
         topics = None if topics is None else list(topics)
 
         def read(path: Path) -> Iterator[BagMessage]:
             with open(path, "rb") as stream:
                 for _, channel, message in SeekingReader(stream).iter_messages(
-                        topics, log_time_order=True, starting_at=start_time):
-                    yield BagMessage(channel.topic, message.log_time, message.publish_time, message.data)
+                    topics, log_time_order=True, starting_at=start_time
+                ):
+                    yield BagMessage(
+                        channel.topic, message.log_time, message.publish_time, message.data
+                    )
 
         return self._merged(read)
 
@@ -131,7 +163,9 @@ class BagReader:
         def read(path: Path) -> Iterator[tuple[str, int, object]]:
             with open(path, "rb") as stream:
                 reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-                for _, channel, message, decoded in reader.iter_decoded_messages(topics, log_time_order=True):
+                for _, channel, message, decoded in reader.iter_decoded_messages(
+                    topics, log_time_order=True
+                ):
                     yield channel.topic, message.log_time, decoded
 
         return self._merged(read, key=lambda item: item[1])

@@ -1,5 +1,6 @@
 """Finishing a bag whose recorder died: every chunk that reached the file is kept, the file gets
 its summary, indexes and statistics back, and metadata.yaml is rebuilt from all the bag's files."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -10,7 +11,15 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import MCAP0_MAGIC
 
 from .reader import mcap_files, summarize, topic_from_channel
-from .writer import COMPRESSIONS, BagError, McapFile, Topic, bag_metadata, being_written, write_metadata
+from .writer import (
+    COMPRESSIONS,
+    BagError,
+    McapFile,
+    Topic,
+    bag_metadata,
+    being_written,
+    write_metadata,
+)
 
 
 @dataclass
@@ -45,7 +54,9 @@ class _Salvage:
                 raise BagError(f"{self.path} is not an MCAP file: left as it is")
             stream.seek(0)
             try:
-                for record in StreamReader(stream, emit_chunks=True, record_size_limit=size).records:
+                for record in StreamReader(
+                    stream, emit_chunks=True, record_size_limit=size
+                ).records:
                     if isinstance(record, DataEnd):  # complete up to its summary
                         end = size
                         break
@@ -71,7 +82,9 @@ class _Salvage:
             self._open(chunk.compression if chunk.compression in COMPRESSIONS else "none")
         try:
             records = breakup_chunk(chunk, validate_crc=True)
-        except Exception:  # CRC mismatch, undecodable (mcap, zstd, lz4 errors): lose this chunk only
+        except (
+            Exception
+        ):  # CRC mismatch, undecodable (mcap, zstd, lz4 errors): lose this chunk only
             self.bad_chunks += 1
             return
         for record in records:
@@ -89,8 +102,13 @@ class _Salvage:
                 self.file.add_topic(topic)
                 self.topics[topic.name] = topic
         elif isinstance(record, Message) and record.channel_id in self._channels:
-            self.file.write(self._channels[record.channel_id].topic, record.data, record.log_time,
-                            record.publish_time, record.sequence)
+            self.file.write(
+                self._channels[record.channel_id].topic,
+                record.data,
+                record.log_time,
+                record.publish_time,
+                record.sequence,
+            )
 
     def finish(self, metadata: dict) -> None:
         self.file.finish(metadata)

@@ -1,6 +1,7 @@
 """Replaying a bag over ROS 2, so that other nodes consume it as if live: each topic republished
 with its recorded type and QoS (latched topics latched), each message, still serialized, at its
 recorded receive time (scaled by the rate)."""
+
 from __future__ import annotations
 
 import time
@@ -25,9 +26,12 @@ def replay_qos(topic: Topic) -> QoSProfile:
     latched = any(offer.get("durability") == "transient_local" for offer in offers)
     reliable = not offers or any(offer.get("reliability") == "reliable" for offer in offers)
     depth = max((offer.get("depth") or 0 for offer in offers), default=0) or (1 if latched else 10)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 class Player:
@@ -36,7 +40,9 @@ class Player:
     def __init__(self, node, reader: BagReader, topics: list[str] | None = None):
         unknown = sorted(set(topics or ()) - set(reader.topics))
         if unknown:
-            raise ValueError(f"not in the bag: {', '.join(unknown)} (it has {', '.join(sorted(reader.topics))})")
+            raise ValueError(
+                f"not in the bag: {', '.join(unknown)} (it has {', '.join(sorted(reader.topics))})"
+            )
         self.reader = reader
         self.publishers, self.latched = {}, set()
         self.published = 0
@@ -45,7 +51,9 @@ class Player:
             try:
                 msg_type = message_class(topic.type)
             except DefinitionError:
-                node.get_logger().warning(f"skipping {name}: its type {topic.type} is not installed here")
+                node.get_logger().warning(
+                    f"skipping {name}: its type {topic.type} is not installed here"
+                )
                 continue
             qos = replay_qos(topic)
             self.publishers[name] = node.create_publisher(msg_type, name, qos)
@@ -84,14 +92,23 @@ class Player:
         self.published += 1
 
 
-def replay(bag: str, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-           start_offset: float = 0.0, wait: float = 1.0) -> int:
-    """`rcm replay`: plays the bag once (or until Ctrl-C with `loop`); returns messages published."""
+def replay(
+    bag: str,
+    rate: float = 1.0,
+    loop: bool = False,
+    topics: list[str] | None = None,
+    start_offset: float = 0.0,
+    wait: float = 1.0,
+) -> int:
+    """`rcm replay`: plays the bag once (or until Ctrl-C with `loop`); returns messages
+    published."""
     if rate <= 0 or start_offset < 0 or wait < 0:
         raise ValueError("--rate must be > 0, --start-offset and --wait-for-subscribers >= 0")
     reader = BagReader(bag)
     if start_offset > reader.duration:
-        raise ValueError(f"--start-offset {start_offset} s is past the end of the bag ({reader.duration:.3f} s)")
+        raise ValueError(
+            f"--start-offset {start_offset} s is past the end of the bag ({reader.duration:.3f} s)"
+        )
     context = Context()
     # Ctrl-C is a KeyboardInterrupt in the sleep between messages; nothing needs finalising.
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -99,10 +116,15 @@ def replay(bag: str, rate: float = 1.0, loop: bool = False, topics: list[str] | 
     try:
         player = Player(node, reader, topics)
         if not player.wait_for_subscribers(wait):
-            idle = [name for name, p in player.publishers.items() if p.get_subscription_count() == 0]
+            idle = [
+                name for name, p in player.publishers.items() if p.get_subscription_count() == 0
+            ]
             node.get_logger().info(f"no subscriber yet on {', '.join(idle)}: playing anyway")
-        node.get_logger().info(f"replaying {len(player.publishers)} topics, {reader.duration - start_offset:.3f} s "
-                               f"of the bag at rate {rate:g}")
+        node.get_logger().info(
+            f"replaying {len(player.publishers)} topics, "
+            f"{reader.duration - start_offset:.3f} s "
+            f"of the bag at rate {rate:g}"
+        )
         try:
             player.play(rate, start_offset)
             while loop:

@@ -1,7 +1,9 @@
 """Running the trials of `rcm bench`: our planners through the whole request (RcmPlanner.plan),
 OMPL's through its adapter (bench.ompl), and what the machine was."""
+
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import subprocess
@@ -10,13 +12,21 @@ from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 
-from ..core import PlannerSettings, PlanRequest, RcmPlanner, RobotModel, ValidityChecker, path_metrics
+from ..core import (
+    PlannerSettings,
+    PlanRequest,
+    RcmPlanner,
+    RobotModel,
+    ValidityChecker,
+    path_metrics,
+)
 from .stats import summarise
 
 try:
     from . import ompl as bench_ompl
+
     OMPL_MISSING = ""
-except ImportError as error:   # optional dependency (requirements/python.txt)
+except ImportError as error:  # optional dependency (requirements/python.txt)
     bench_ompl = None
     OMPL_MISSING = f"{type(error).__name__}: {error}"
 
@@ -33,28 +43,47 @@ def environment() -> dict:
         except metadata.PackageNotFoundError:
             versions[package] = None
     cpu = platform.processor()
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    with contextlib.suppress(OSError, StopIteration):
+        cpu = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
     try:
         root = Path(__file__).resolve().parent
-        commit = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=root, capture_output=True,
-                                text=True, timeout=10).stdout.strip() or None
+        commit = (
+            subprocess.run(
+                ["git", "describe", "--always", "--dirty"],
+                cwd=root,
+                capture_output=True,
+                text=True,
+                timeout=10,
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         commit = None
-    return {"python": platform.python_version(), "machine": platform.machine(), "cpu": cpu,
-            "cpus": os.cpu_count(), "platform": platform.platform(), "versions": versions, "commit": commit,
-            "load_average": list(os.getloadavg()),
-            "openblas": {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")},
-            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    return {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "platform": platform.platform(),
+        "versions": versions,
+        "commit": commit,
+        "load_average": list(os.getloadavg()),
+        "openblas": {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")},
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
 
 
 def make_planner(problem: str, robot: RobotModel) -> RcmPlanner:
-    # checks={}: the problem's own checks apply (planner_node.yaml turns every check on).
-    # No execution margin: the same tolerance as OMPL's side of the comparison and the seed's experiment.
-    return RcmPlanner(replace(PlannerSettings.load(), problem=problem, checks={}, execution_margin=0.0), robot)
+    # checks={}: the problem's own checks apply (planner_node.yaml turns every check on). No
+    # execution margin: the same tolerance as OMPL's side of the comparison and the seed's
+    # experiment.
+    return RcmPlanner(
+        replace(PlannerSettings.load(), problem=problem, checks={}, execution_margin=0.0), robot
+    )
 
 
 def problem_checker(planner: RcmPlanner) -> ValidityChecker:
@@ -62,21 +91,43 @@ def problem_checker(planner: RcmPlanner) -> ValidityChecker:
     return ValidityChecker(planner.robot, p.constraint, planner.checks, p.obstacles)
 
 
-def our_trial(planner: RcmPlanner, checker: ValidityChecker, name: str, seed: int, time_limit: float) -> dict:
+def our_trial(
+    planner: RcmPlanner, checker: ValidityChecker, name: str, seed: int, time_limit: float
+) -> dict:
     problem = planner.problem
-    result = planner.plan(PlanRequest(planner=name, start=problem.start, goal=problem.goal, seed=seed,
-                                      time_limit=time_limit))
-    trial = {"seed": seed, "success": result.success, "code": result.code.name, "search_time": result.search_time}
+    result = planner.plan(
+        PlanRequest(
+            planner=name, start=problem.start, goal=problem.goal, seed=seed, time_limit=time_limit
+        )
+    )
+    trial = {
+        "seed": seed,
+        "success": result.success,
+        "code": result.code.name,
+        "search_time": result.search_time,
+    }
     if result.metrics is not None:
-        trial.update(result.metrics.as_dict())   # of the final trajectory; planning_time = whole pipeline
+        trial.update(
+            result.metrics.as_dict()
+        )  # of the final trajectory; planning_time = whole pipeline
     if result.search is not None and result.search.path is not None:
         raw = result.search.path
-        metrics = path_metrics(planner.robot.create_data(), raw, problem.goal, problem.constraint.point,
-                               planning_time=result.search_time, iterations=result.search.iterations,
-                               nodes=result.search.nodes)
-        trial.update(raw_path_length=metrics.path_length, raw_distance_to_goal=metrics.distance_to_goal,
-                     raw_max_rcm_error=metrics.max_rcm_error, raw_waypoints=len(raw),
-                     raw_certified=all(checker.check_edge(a, b).ok for a, b in zip(raw[:-1], raw[1:])))
+        metrics = path_metrics(
+            planner.robot.create_data(),
+            raw,
+            problem.goal,
+            problem.constraint.point,
+            planning_time=result.search_time,
+            iterations=result.search.iterations,
+            nodes=result.search.nodes,
+        )
+        trial.update(
+            raw_path_length=metrics.path_length,
+            raw_distance_to_goal=metrics.distance_to_goal,
+            raw_max_rcm_error=metrics.max_rcm_error,
+            raw_waypoints=len(raw),
+            raw_certified=all(checker.check_edge(a, b).ok for a, b in zip(raw[:-1], raw[1:])),
+        )
     elif not result.success:
         trial["error"] = result.message
     return trial
@@ -84,13 +135,18 @@ def our_trial(planner: RcmPlanner, checker: ValidityChecker, name: str, seed: in
 
 def run_ours(planner: RcmPlanner, names, seeds, time_limit: float) -> dict[str, list[dict]]:
     checker = problem_checker(planner)
-    planner.plan(PlanRequest(start=planner.problem.start, goal=planner.problem.goal, seed=1))   # warm-up
-    return {name: [our_trial(planner, checker, name, seed, time_limit) for seed in seeds] for name in names}
+    planner.plan(
+        PlanRequest(start=planner.problem.start, goal=planner.problem.goal, seed=1)
+    )  # warm-up
+    return {
+        name: [our_trial(planner, checker, name, seed, time_limit) for seed in seeds]
+        for name in names
+    }
 
 
 def optimizing_budget(our_summary: dict | None, time_limit: float) -> float:
-    """An optimizing OMPL planner gets the median search time its counterpart of ours needed (equal-time
-    comparison of path quality), at most the time limit."""
+    """An optimizing OMPL planner gets the median search time its counterpart of ours needed
+    (equal-time comparison of path quality), at most the time limit."""
     if our_summary is None or our_summary["search_time"] is None:
         return time_limit
     return min(time_limit, our_summary["search_time"]["median"])
@@ -102,17 +158,36 @@ def run_ompl(planner: RcmPlanner, our_summaries: dict, seeds, time_limit: float)
     results = {}
     for config in bench_ompl.CONFIGS:
         reason = bench_ompl.skip_reason(checker, config, p.start, p.goal)
-        budget = optimizing_budget(our_summaries.get(config.counterpart), time_limit) if config.optimizing else None
-        entry = {"label": config.label, "parameters": config.parameters(), "time_limit": time_limit,
-                 "budget": budget}
+        budget = (
+            optimizing_budget(our_summaries.get(config.counterpart), time_limit)
+            if config.optimizing
+            else None
+        )
+        entry = {
+            "label": config.label,
+            "parameters": config.parameters(),
+            "time_limit": time_limit,
+            "budget": budget,
+        }
         if reason:
             entry["skipped"] = reason
         else:
             started = time.perf_counter()
-            entry["trials"] = bench_ompl.run_trials(checker, config, p.start, p.goal, p.goal_tolerance, seeds,
-                                                    time_limit, budget or time_limit)
+            entry["trials"] = bench_ompl.run_trials(
+                checker,
+                config,
+                p.start,
+                p.goal,
+                p.goal_tolerance,
+                seeds,
+                time_limit,
+                budget or time_limit,
+            )
             entry["summary"] = summarise(entry["trials"])
-            print(f"  {config.label}: {entry['summary']['success_rate']:.0%} solved "
-                  f"({time.perf_counter() - started:.1f} s)", flush=True)
+            print(
+                f"  {config.label}: {entry['summary']['success_rate']:.0%} solved "
+                f"({time.perf_counter() - started:.1f} s)",
+                flush=True,
+            )
         results[config.name] = entry
     return results

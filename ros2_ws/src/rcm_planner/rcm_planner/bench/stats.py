@@ -1,10 +1,21 @@
 """Statistics of `rcm bench` trials: medians and spreads over the solved trials."""
+
 from __future__ import annotations
 
 import numpy as np
 
-SUMMARY_KEYS = ("search_time", "planning_time", "time_to_first_solution", "nodes", "raw_path_length",
-                "raw_distance_to_goal", "raw_max_rcm_error", "path_length", "distance_to_goal", "max_rcm_error")
+SUMMARY_KEYS = (
+    "search_time",
+    "planning_time",
+    "time_to_first_solution",
+    "nodes",
+    "raw_path_length",
+    "raw_distance_to_goal",
+    "raw_max_rcm_error",
+    "path_length",
+    "distance_to_goal",
+    "max_rcm_error",
+)
 
 
 def summarise(trials: list[dict]) -> dict:
@@ -13,8 +24,16 @@ def summarise(trials: list[dict]) -> dict:
     for key in SUMMARY_KEYS:
         values = np.array([t[key] for t in solved if t.get(key) is not None], dtype=float)
         values = values[np.isfinite(values)]
-        summary[key] = {"median": float(np.median(values)), "p90": float(np.percentile(values, 90)),
-                        "max": float(values.max()), "mean": float(values.mean())} if len(values) else None
+        summary[key] = (
+            {
+                "median": float(np.median(values)),
+                "p90": float(np.percentile(values, 90)),
+                "max": float(values.max()),
+                "mean": float(values.mean()),
+            }
+            if len(values)
+            else None
+        )
     certified = [t["raw_certified"] for t in solved if "raw_certified" in t]
     summary["certified_rate"] = sum(certified) / len(certified) if certified else None
     errors = sorted({t["error"] for t in trials if t.get("error")})
@@ -23,7 +42,9 @@ def summarise(trials: list[dict]) -> dict:
     return summary
 
 
-def stat(summary: dict, key: str, which: str = "median", scale: float = 1.0, fmt: str = ".3g") -> str:
+def stat(
+    summary: dict, key: str, which: str = "median", scale: float = 1.0, fmt: str = ".3g"
+) -> str:
     value = summary.get(key)
     return "-" if value is None else format(value[which] * scale, fmt)
 
@@ -36,8 +57,15 @@ def time_key(entry: dict) -> str:
 def best_ompl(ompl: dict) -> list[str]:
     """The fastest (median search time) non-optimizing OMPL configurations that solved every trial:
     overall and on a constrained space, for the scaling study."""
-    solved = {name: e["summary"]["search_time"]["median"] for name, e in ompl.items()
-              if "summary" in e and e["summary"]["success_rate"] == 1.0 and e["summary"]["search_time"]
-              and not e["parameters"]["optimizing"]}
+    solved = {
+        name: e["summary"]["search_time"]["median"]
+        for name, e in ompl.items()
+        if "summary" in e
+        and e["summary"]["success_rate"] == 1.0
+        and e["summary"]["search_time"]
+        and not e["parameters"]["optimizing"]
+    }
     constrained = {n: t for n, t in solved.items() if ompl[n]["parameters"]["space_key"] != "RV"}
-    return list(dict.fromkeys(min(group, key=group.get) for group in (solved, constrained) if group))
+    return list(
+        dict.fromkeys(min(group, key=group.get) for group in (solved, constrained) if group)
+    )

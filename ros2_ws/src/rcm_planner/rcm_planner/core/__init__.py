@@ -1,5 +1,6 @@
 """rcm_planner.core: the planning library (no ROS). Robot model, RCM constraint, validity checks,
 projection onto the RCM manifold, problems, planners, post-processing, metrics."""
+
 from .checks import CheckReport, CheckSettings, CheckValue, EdgeReport, ValidityChecker
 from .constraint import ConstraintError, RcmConstraint, ToolGeometry, tool_geometry
 from .metrics import PlanMetrics, body_entry_violation, path_metrics
@@ -10,16 +11,44 @@ from .problem import Problem, ProblemError, available_problems, load_problem, pr
 from .projection import ProjectionResult, project_to_rcm, rcm_residual, rcm_residual_jacobian
 from .requests import ErrorCode, PlanError
 from .robot import JOINT_NAMES, RobotData, RobotModel, default_urdf_path
-from .search import PLANNER_NAMES, SearchStatus
-from .settings import PlannerSettings
+from .search import SearchStatus
+from .settings import PLANNER_NAMES, PlannerSettings
 
 __all__ = [
-    "CheckReport", "CheckSettings", "CheckValue", "EdgeReport", "ValidityChecker",
-    "ConstraintError", "RcmConstraint", "ToolGeometry", "tool_geometry",
-    "PlanMetrics", "body_entry_violation", "path_metrics", "Obstacle", "ObstacleError",
-    "PlanRequest", "PlanResult", "RcmPlanner", "TimedTrajectory",
-    "Problem", "ProblemError", "available_problems", "load_problem", "problem_path",
-    "ProjectionResult", "project_to_rcm", "rcm_residual", "rcm_residual_jacobian", "ErrorCode", "PlanError",
-    "JOINT_NAMES", "RobotData", "RobotModel", "default_urdf_path", "PLANNER_NAMES", "SearchStatus",
+    "CheckReport",
+    "CheckSettings",
+    "CheckValue",
+    "EdgeReport",
+    "ValidityChecker",
+    "ConstraintError",
+    "RcmConstraint",
+    "ToolGeometry",
+    "tool_geometry",
+    "PlanMetrics",
+    "body_entry_violation",
+    "path_metrics",
+    "Obstacle",
+    "ObstacleError",
+    "PlanRequest",
+    "PlanResult",
+    "RcmPlanner",
+    "TimedTrajectory",
+    "Problem",
+    "ProblemError",
+    "available_problems",
+    "load_problem",
+    "problem_path",
+    "ProjectionResult",
+    "project_to_rcm",
+    "rcm_residual",
+    "rcm_residual_jacobian",
+    "ErrorCode",
+    "PlanError",
+    "JOINT_NAMES",
+    "RobotData",
+    "RobotModel",
+    "default_urdf_path",
+    "PLANNER_NAMES",
+    "SearchStatus",
     "PlannerSettings",
 ]

@@ -1,16 +1,17 @@
-"""The one table of checks: every check's name, unit, how its value and margin are evaluated, and the
-requirement a user reads. The Python checker, the compiled kernel and every report loop over it, so
-names, order and texts cannot drift apart.
+"""The one table of checks: every check's name, unit, how its value and margin are evaluated, and
+the requirement a user reads. The Python checker, the compiled kernel and every report loop over
+it, so names, order and texts cannot drift apart.
 
-Scalar rows (evaluated from the tool segment base -> tip and the port) come first, in ROW_KINDS order;
-a checker uses the subset its settings switch on. Then the aggregate checks: joint limits and the two
-kinds of collision pair (self_collision, obstacles), reported by their worst member.
+Scalar rows (evaluated from the tool segment base -> tip and the port) come first, in ROW_KINDS
+order; a checker uses the subset its settings switch on. Then the aggregate checks: joint limits
+and the two kinds of collision pair (self_collision, obstacles), reported by their worst member.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -20,10 +21,19 @@ from .constraint import RcmConstraint, ToolGeometry, tool_geometry
 class ToolState:
     """What the scalar rows of one configuration share: the tool segment, its geometry relative to
     the port, and (lazily) where it enters the patient body."""
+
     __slots__ = ("base", "tip", "constraint", "patient", "length", "geometry", "_entry")
 
-    def __init__(self, base: np.ndarray, tip: np.ndarray, constraint: RcmConstraint, patient, length: float):
-        self.base, self.tip, self.constraint, self.patient, self.length = base, tip, constraint, patient, length
+    def __init__(
+        self, base: np.ndarray, tip: np.ndarray, constraint: RcmConstraint, patient, length: float
+    ):
+        self.base, self.tip, self.constraint, self.patient, self.length = (
+            base,
+            tip,
+            constraint,
+            patient,
+            length,
+        )
         self.geometry: ToolGeometry = tool_geometry(base, tip, constraint.point)
         self._entry = False
 
@@ -73,7 +83,9 @@ def _tip_in_body(t: ToolState) -> tuple[float, float]:
 
 def _port_crossing(t: ToolState) -> tuple[float, float]:
     entry = t.entry
-    if entry is None:   # the needle does not reach into the body: as far from valid as the tolerance
+    if (
+        entry is None
+    ):  # the needle does not reach into the body: as far from valid as the tolerance
         return math.inf, -t.constraint.tolerance
     crossing = float(np.linalg.norm(entry - t.constraint.point))
     return crossing, t.constraint.tolerance - crossing
@@ -83,6 +95,7 @@ def _port_crossing(t: ToolState) -> tuple[float, float]:
 class RowKind:
     """One check. `requirement` is formatted with the row's limit and unit; `evaluate` (scalar rows
     only) gives (value, margin) of a ToolState, margin >= 0 passing, in the row's unit."""
+
     name: str
     unit: str
     requirement: str
@@ -101,8 +114,12 @@ ROW_KINDS: tuple[RowKind, ...] = (
     RowKind("safety_tip", "m", "<= {limit:.6g}{unit}", _safety_tip),
     RowKind("safety_base", "m", ">= {limit:.6g}{unit}", _safety_base),
     RowKind("tip_in_body", "", "< 1 (the body's gauge at the tip: 1 = its surface)", _tip_in_body),
-    RowKind("port_crossing", "m", "<= {limit:.6g}{unit} (where the needle enters the body, from the port)",
-            _port_crossing),
+    RowKind(
+        "port_crossing",
+        "m",
+        "<= {limit:.6g}{unit} (where the needle enters the body, from the port)",
+        _port_crossing,
+    ),
 )
 AGGREGATE_KINDS: tuple[RowKind, ...] = (
     RowKind("joint_limits", "rad", "within +-{abs_limit:.6g}{unit}"),
@@ -110,7 +127,7 @@ AGGREGATE_KINDS: tuple[RowKind, ...] = (
     RowKind("obstacles", "m", ">= 0{unit}"),
 )
 KINDS = {kind.name: kind for kind in ROW_KINDS + AGGREGATE_KINDS}
-ROW_INDEX = {kind.name: index for index, kind in enumerate(ROW_KINDS)}   # the kernel's row ids
+ROW_INDEX = {kind.name: index for index, kind in enumerate(ROW_KINDS)}  # the kernel's row ids
 PAIR_KINDS = ("self_collision", "obstacles")
 
 
@@ -118,6 +135,7 @@ PAIR_KINDS = ("self_collision", "obstacles")
 class CheckRow:
     """A scalar row as one checker evaluates it: its kind, limit and per-joint motion bound
     (|change of the value| <= weights @ |dq|, in the row's unit per rad)."""
+
     kind: RowKind
     limit: float
     weights: np.ndarray
@@ -129,11 +147,60 @@ class CheckRow:
 
 @dataclass(frozen=True)
 class CollisionPair:
-    """A pair whose distance [m] must stay positive: robot capsule `first` (RobotModel.capsules) and,
-    for self_collision, capsule `second`, for obstacles, the checker's obstacle `second`.
+    """A pair whose distance [m] must stay positive: robot capsule `first` (RobotModel.capsules)
+    and, for self_collision, capsule `second`, for obstacles, the checker's obstacle `second`.
     weights bound how fast the distance changes (m per rad of each joint)."""
+
     kind: str
     first: int
     second: int
     name: str
     weights: np.ndarray
+
+
+@dataclass(frozen=True)
+class CheckValue:
+    name: str
+    value: float
+    limit: float
+    margin: float
+    unit: str
+    detail: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.margin >= 0.0
+
+    def __str__(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        requirement = KINDS[self.name].requirement_text(self.limit)
+        text = f"{self.name}: {self.value:.6g}{unit} (must be {requirement})"
+        return f"{text} [{self.detail}]" if self.detail else text
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    values: tuple[CheckValue, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(v.ok for v in self.values)
+
+    @property
+    def failures(self) -> tuple[CheckValue, ...]:
+        return tuple(v for v in self.values if not v.ok)
+
+    def get(self, name: str) -> CheckValue:
+        return next(v for v in self.values if v.name == name)
+
+    def message(self) -> str:
+        return "; ".join(str(v) for v in self.failures) if self.failures else "all checks pass"
+
+
+@dataclass(frozen=True)
+class EdgeReport:
+    ok: bool
+    samples: int
+    fraction: float  # where along the edge the check stopped (1.0 = whole edge)
+    failure: CheckReport | None = None
+    reason: str = ""

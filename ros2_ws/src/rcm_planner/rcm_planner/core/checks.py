@@ -1,49 +1,63 @@
 """Validity checks of configurations and of joint-space edges.
 
-Every check is a signed margin: >= 0 passes, in the check's own unit (m or rad). Each check also has
-per-joint motion bounds w (unit per rad) such that moving from q by dq changes its value by at most
-w @ |dq|. A sample with margin m therefore certifies every configuration within m / (w @ |dq|) of it
-along an edge: the edge check steps by exactly that, so the constraint holds on the whole segment,
-not only at samples. The bounds come from the robot model (RobotModel.motion_weights).
+Every check is a signed margin: >= 0 passes, in the check's own unit (m or rad). Each check also
+has per-joint motion bounds w (unit per rad) such that moving from q by dq changes its value by at
+most w @ |dq|. A sample with margin m therefore certifies every configuration within m / (w @ |dq|)
+of it along an edge: the edge check steps by exactly that, so the constraint holds on the whole
+segment, not only at samples. The bounds come from the robot model (RobotModel.motion_weights).
 """
+
 from __future__ import annotations
 
 import math
 import threading
 from dataclasses import dataclass
 
+import coal
 import numpy as np
 import pinocchio as pin
-import coal
 
-from .check_rows import KINDS, PAIR_KINDS, ROW_KINDS, CheckRow, CollisionPair, ToolState
+from .check_rows import (
+    PAIR_KINDS,
+    ROW_KINDS,
+    CheckReport,
+    CheckRow,
+    CheckValue,
+    CollisionPair,
+    EdgeReport,
+    ToolState,
+)
 from .constraint import ConstraintError, RcmConstraint, check_known_fields
+from .edges import EdgeStatus, certify
 from .obstacles import Obstacle, patient_body, port_violation
 from .robot import RobotModel
 
 EDGE_MODES = ("dense", "nodes_only")
 # Where the needle is, which decides the checks between it and the patient body:
-#   through_port  under the RCM (the plan service): RCM rows on; the needle may be inside the patient
+# through_port  under the RCM (the plan service): RCM rows on; the needle may be inside the patient
 #                 body, having entered within the RCM tolerance of the port, its tip inside
-#   outside       free space before insertion / after retraction: no RCM rows; the needle must clear
+# outside       free space before insertion / after retraction: no RCM rows; the needle must clear
 #                 the patient body like every other link
-#   on_axis       insertion and retraction: no RCM rows and no needle/patient check; the caller keeps
+# on_axis       insertion and retraction: no RCM rows and no needle/patient check; the caller keeps
 #                 the needle on the insertion axis through the port (core.insertion)
 NEEDLE_MODES = ("through_port", "outside", "on_axis")
-# The entry point's rate bound grows as 1 / cos(angle to the surface normal): capped, never grazing.
+# The entry point's rate bound grows as 1 / cos(angle to the surface normal): capped, never
+# grazing.
 MAX_ENTRY_ANGLE = math.radians(85.0)
-MEASURE_CACHE_SIZE = 4096   # configurations per thread
+MEASURE_CACHE_SIZE = 4096  # configurations per thread
 
 
 @dataclass(frozen=True)
 class CheckSettings:
-    """Which checks are on. The RCM distance check is on whenever the needle is through the port."""
+    """Which checks are on. The RCM distance check is on whenever the needle is through the
+    port."""
+
     orientation: bool = True
     safety_radius: bool = True
     self_collision: bool = True
     joint_limits: bool = True
     obstacles: bool = True
-    edges: str = "dense"          # "dense": certified along every edge; "nodes_only": the seed's way
+    edges: str = "dense"  # "dense": certified along every edge; "nodes_only": the seed's way
     needle: str = "through_port"  # see NEEDLE_MODES
 
     def __post_init__(self):
@@ -53,75 +67,35 @@ class CheckSettings:
             raise ValueError(f"checks.needle must be one of {NEEDLE_MODES}, got {self.needle!r}")
 
     @classmethod
-    def from_dict(cls, values: dict) -> "CheckSettings":
+    def from_dict(cls, values: dict) -> CheckSettings:
         return cls(**check_known_fields(cls, values, "checks"))
-
-
-@dataclass(frozen=True)
-class CheckValue:
-    name: str
-    value: float
-    limit: float
-    margin: float
-    unit: str
-    detail: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.margin >= 0.0
-
-    def __str__(self) -> str:
-        unit = f" {self.unit}" if self.unit else ""
-        text = f"{self.name}: {self.value:.6g}{unit} (must be {KINDS[self.name].requirement_text(self.limit)})"
-        return f"{text} [{self.detail}]" if self.detail else text
-
-
-@dataclass(frozen=True)
-class CheckReport:
-    values: tuple[CheckValue, ...]
-
-    @property
-    def ok(self) -> bool:
-        return all(v.ok for v in self.values)
-
-    @property
-    def failures(self) -> tuple[CheckValue, ...]:
-        return tuple(v for v in self.values if not v.ok)
-
-    def get(self, name: str) -> CheckValue:
-        return next(v for v in self.values if v.name == name)
-
-    def message(self) -> str:
-        return "; ".join(str(v) for v in self.failures) if self.failures else "all checks pass"
-
-
-@dataclass(frozen=True)
-class EdgeReport:
-    ok: bool
-    samples: int
-    fraction: float                 # where along the edge the check stopped (1.0 = whole edge)
-    failure: CheckReport | None = None
-    reason: str = ""
 
 
 class ValidityChecker:
     """All checks of one problem (robot, RCM constraint, settings, obstacles). Thread-safe: each
     thread gets its own Pinocchio/coal scratch data."""
 
-    def __init__(self, robot: RobotModel, constraint: RcmConstraint,
-                 settings: CheckSettings = CheckSettings(), obstacles: tuple[Obstacle, ...] = (),
-                 min_edge_step: float = 1e-3):
+    def __init__(
+        self,
+        robot: RobotModel,
+        constraint: RcmConstraint,
+        settings: CheckSettings = CheckSettings(),
+        obstacles: tuple[Obstacle, ...] = (),
+        min_edge_step: float = 1e-3,
+    ):
         self.robot = robot
         self.constraint = constraint
         self.settings = settings
         self.obstacles = tuple(obstacles)
         self.patient = patient_body(self.obstacles) if settings.obstacles else None
-        self.min_edge_step = min_edge_step   # fraction of the edge
+        self.min_edge_step = min_edge_step  # fraction of the edge
         if self.patient is not None and settings.needle == "through_port":
             if violation := port_violation(self.patient, constraint):
                 raise ConstraintError(violation)
-            if not settings.orientation:   # port_crossing's motion bound relies on max_tilt holding
-                raise ValueError(f"checks.orientation must be on with a patient body ({self.patient.name!r})")
+            if not settings.orientation:  # port_crossing's motion bound relies on max_tilt holding
+                raise ValueError(
+                    f"checks.orientation must be on with a patient body ({self.patient.name!r})"
+                )
         self._local = threading.local()
         self._build_rows()
         self._build_collision_model()
@@ -148,17 +122,23 @@ class ValidityChecker:
             rows["safety_tip"] = (c.safety_radius, tip)
             rows["safety_base"] = (c.safety_radius, base)
         if rows and self.patient is not None:
-            # The entry point slides along the surface by at most (1 + 1 / cos angle) times the motion
-            # of the needle's points (a moving line cut by a plane); the angle to the surface normal is
-            # at most max_tilt plus the normal's turn within the tolerance around the port.
+            # The entry point slides along the surface by at most (1 + 1 / cos angle) times the
+            # motion of the needle's points (a moving line cut by a plane); the angle to the
+            # surface normal is at most max_tilt plus the normal's turn within the tolerance around
+            # the port.
             angle = min(c.max_tilt + c.tolerance * self.patient.max_curvature, MAX_ENTRY_ANGLE)
             rows["tip_in_body"] = (1.0, tip * self.patient.depth_rate)
             rows["port_crossing"] = (c.tolerance, segment * (1.0 + 1.0 / math.cos(angle)))
-        self.rows = tuple(CheckRow(kind, *rows[kind.name]) for kind in ROW_KINDS if kind.name in rows)
-        self._row_weights = np.array([row.weights for row in self.rows]).reshape(len(self.rows), robot.nq)
+        self.rows = tuple(
+            CheckRow(kind, *rows[kind.name]) for kind in ROW_KINDS if kind.name in rows
+        )
+        self._row_weights = np.array([row.weights for row in self.rows]).reshape(
+            len(self.rows), robot.nq
+        )
 
     def _collision_pairs(self) -> tuple[CollisionPair, ...]:
-        """Self-collision pairs (capsule, capsule) and obstacle pairs (capsule, obstacle) to check."""
+        """Self-collision pairs (capsule, capsule) and obstacle pairs (capsule, obstacle) to
+        check."""
         robot, s = self.robot, self.settings
         capsules = robot.capsules
         pairs = []
@@ -170,15 +150,33 @@ class ValidityChecker:
                         continue
                     # Only the joints between the two bodies move one relative to the other.
                     near, far = sorted((first, second), key=lambda c: c.joint)
-                    pairs.append(CollisionPair("self_collision", i, j, f"{first.name} / {second.name}",
-                                               robot.motion_weights(far.joint, far.ends, from_joint=near.joint)))
+                    pairs.append(
+                        CollisionPair(
+                            "self_collision",
+                            i,
+                            j,
+                            f"{first.name} / {second.name}",
+                            robot.motion_weights(far.joint, far.ends, from_joint=near.joint),
+                        )
+                    )
         if s.obstacles:
             for k, obstacle in enumerate(self.obstacles):
                 for i, capsule in enumerate(capsules):
-                    if obstacle.is_patient and capsule.name == robot.shaft.name and s.needle != "outside":
-                        continue   # the needle's relation to the body: port rows or the insertion axis
-                    pairs.append(CollisionPair("obstacles", i, k, f"{obstacle.name} / {capsule.name}",
-                                               robot.motion_weights(capsule.joint, capsule.ends)))
+                    if (
+                        obstacle.is_patient
+                        and capsule.name == robot.shaft.name
+                        and s.needle != "outside"
+                    ):
+                        continue  # the needle / body relation: port rows or the insertion axis
+                    pairs.append(
+                        CollisionPair(
+                            "obstacles",
+                            i,
+                            k,
+                            f"{obstacle.name} / {capsule.name}",
+                            robot.motion_weights(capsule.joint, capsule.ends),
+                        )
+                    )
         return tuple(pairs)
 
     def _build_collision_model(self) -> None:
@@ -186,21 +184,33 @@ class ValidityChecker:
         robot = self.robot
         self.pairs = self._collision_pairs()
         geom = pin.GeometryModel()
-        capsules = [geom.addGeometryObject(pin.GeometryObject(
-            c.name, c.joint, c.placement, coal.Capsule(c.radius, 2 * c.half_length))) for c in robot.capsules]
-        shapes = [geom.addGeometryObject(pin.GeometryObject(o.name, 0, o.geometry()[1], o.geometry()[0]))
-                  for o in self.obstacles]
+        capsules = [
+            geom.addGeometryObject(
+                pin.GeometryObject(
+                    c.name, c.joint, c.placement, coal.Capsule(c.radius, 2 * c.half_length)
+                )
+            )
+            for c in robot.capsules
+        ]
+        shapes = [
+            geom.addGeometryObject(pin.GeometryObject(o.name, 0, o.geometry()[1], o.geometry()[0]))
+            for o in self.obstacles
+        ]
         for pair in self.pairs:
-            second = capsules[pair.second] if pair.kind == "self_collision" else shapes[pair.second]
+            second = (
+                capsules[pair.second] if pair.kind == "self_collision" else shapes[pair.second]
+            )
             geom.addCollisionPair(pin.CollisionPair(capsules[pair.first], second))
         self._geom = geom
-        self._pair_weights = np.array([p.weights for p in self.pairs]).reshape(len(self.pairs), robot.nq)
+        self._pair_weights = np.array([p.weights for p in self.pairs]).reshape(
+            len(self.pairs), robot.nq
+        )
         self._all_weights = np.vstack([self._row_weights, self._pair_weights])
 
     def _always_excluded(self, first, second) -> bool:
-        """Pairs that cannot or always touch: same body, adjacent bodies, and two links meeting in a
-        knuckle (joints a+1 and a+2 share an origin, so links a and a+2 overlap there). The tool is
-        still checked against the link beyond a knuckle."""
+        """Pairs that cannot or always touch: same body, adjacent bodies, and two links meeting in
+        a knuckle (joints a+1 and a+2 share an origin, so links a and a+2 overlap there). The tool
+        is still checked against the link beyond a knuckle."""
         low, high = sorted((first.joint, second.joint))
         if high - low <= 1:
             return True
@@ -258,7 +268,9 @@ class ValidityChecker:
     def _validate_shape(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.robot.nq,):
-            raise ValueError(f"a configuration has {self.robot.nq} joint angles, got shape {q.shape}")
+            raise ValueError(
+                f"a configuration has {self.robot.nq} joint angles, got shape {q.shape}"
+            )
         if not np.all(np.isfinite(q)):
             raise ValueError(f"configuration must be finite, got {q.tolist()}")
         return q
@@ -273,21 +285,40 @@ class ValidityChecker:
         """Every check at q, by name with value, limit and margin."""
         q = self._validate_shape(q)
         values, margins = self._measure(q)
-        report = [CheckValue(row.name, float(values[i]), float(row.limit), float(margins[i]), row.kind.unit)
-                  for i, row in enumerate(self.rows)]
+        report = [
+            CheckValue(
+                row.name, float(values[i]), float(row.limit), float(margins[i]), row.kind.unit
+            )
+            for i, row in enumerate(self.rows)
+        ]
         if self.settings.joint_limits:
             limit_margins = self._limits_margin(q)
             worst = int(np.argmin(limit_margins))
-            report.append(CheckValue("joint_limits", float(q[worst]), float(
-                self.robot.upper[worst] if q[worst] > 0 else self.robot.lower[worst]),
-                float(limit_margins[worst]), "rad", self.robot.joint_names[worst]))
-        pair_values = values[len(self.rows):]
+            report.append(
+                CheckValue(
+                    "joint_limits",
+                    float(q[worst]),
+                    float(self.robot.upper[worst] if q[worst] > 0 else self.robot.lower[worst]),
+                    float(limit_margins[worst]),
+                    "rad",
+                    self.robot.joint_names[worst],
+                )
+            )
+        pair_values = values[len(self.rows) :]
         for kind in PAIR_KINDS:
             indices = [k for k, pair in enumerate(self.pairs) if pair.kind == kind]
             if indices:
                 k = min(indices, key=lambda k: pair_values[k])
-                report.append(CheckValue(kind, float(pair_values[k]), 0.0, float(pair_values[k]), "m",
-                                         self.pairs[k].name))
+                report.append(
+                    CheckValue(
+                        kind,
+                        float(pair_values[k]),
+                        0.0,
+                        float(pair_values[k]),
+                        "m",
+                        self.pairs[k].name,
+                    )
+                )
         return CheckReport(tuple(report))
 
     def check_edge(self, q0, q1) -> EdgeReport:
@@ -301,8 +332,9 @@ class ValidityChecker:
             if self.is_valid(q1):
                 return EdgeReport(True, 1, 1.0)
             return EdgeReport(False, 1, 1.0, self.check(q1), "end configuration invalid")
-        if self.settings.joint_limits and (np.any(self._limits_margin(q0) < 0) or
-                                           np.any(self._limits_margin(q1) < 0)):
+        if self.settings.joint_limits and (
+            np.any(self._limits_margin(q0) < 0) or np.any(self._limits_margin(q1) < 0)
+        ):
             # The joint box is convex: ends inside means the whole segment is inside.
             bad = q0 if np.any(self._limits_margin(q0) < 0) else q1
             return EdgeReport(False, 0, 0.0, self.check(bad), "joint limits")
@@ -310,48 +342,15 @@ class ValidityChecker:
         # Bound on |d check| per unit of edge fraction; checks the edge cannot change get a rate of
         # ~0, hence a huge radius.
         rates = np.maximum(self._all_weights @ np.abs(delta), 1e-300)
-        samples = 0
-
-        def radius_at(s: float) -> float:
-            """Certified radius (edge fraction) of the sample at s; negative if it fails."""
-            nonlocal samples
-            samples += 1
-            margins = self._measure(q0 + s * delta)[1]
-            return -1.0 if margins.min() < 0.0 else float((margins / rates).min())
-
-        # Balls around samples must chain from 0 to 1. Each new sample is placed one expected radius
-        # past the covered part, so that its own ball reaches back; if it does not, a sample at
-        # the edge of the covered part closes the gap.
-        radius = radius_at(0.0)
-        if radius < 0.0:
-            return EdgeReport(False, samples, 0.0, self.check(q0), "check failed at the start")
-        covered = radius
-        while covered < 1.0:
-            if radius < self.min_edge_step:
-                return self._explain_stall(q0, delta, covered, samples)
-            ahead = min(1.0, covered + 0.9 * radius)
-            ahead_radius = radius_at(ahead)
-            if ahead_radius >= 0.0 and ahead - ahead_radius <= covered:
-                covered, radius = ahead + ahead_radius, ahead_radius
-                continue
-            radius = radius_at(covered)
-            if radius < 0.0:
-                return EdgeReport(False, samples, covered, self.check(q0 + covered * delta),
-                                  "check failed on the edge")
-            covered += radius
-        return EdgeReport(True, samples, 1.0)
-
-    def _explain_stall(self, q0, delta, stalled_at, samples) -> EdgeReport:
-        """Certified steps shrank below min_edge_step: a check nears its limit. Probe a little way
-        on, at doubling distances, to report the violation if there is one; otherwise the edge
-        grazes a limit closer than can be certified, and is rejected as such."""
-        gap = self.min_edge_step
-        while stalled_at + gap <= 1.0:
-            q = q0 + (stalled_at + gap) * delta
-            samples += 1
-            if self._measure(q)[1].min() < 0.0:
-                return EdgeReport(False, samples, stalled_at + gap, self.check(q), "check failed on the edge")
-            gap *= 2.0
-        return EdgeReport(False, samples, stalled_at, self.check(q0 + stalled_at * delta),
-                          f"edge not certified: near {stalled_at:.1%} of its length it runs closer to a "
-                          "check's limit than the certified resolution")
+        walk = certify(lambda s: self._measure(q0 + s * delta)[1], rates, self.min_edge_step)
+        if walk.status == EdgeStatus.CERTIFIED:
+            return EdgeReport(True, walk.samples, 1.0)
+        reason = walk.status.value
+        if walk.status == EdgeStatus.NOT_CERTIFIED:
+            reason += (
+                f": near {walk.fraction:.1%} of its length it runs closer to a check's limit "
+                "than the certified resolution"
+            )
+        return EdgeReport(
+            False, walk.samples, walk.fraction, self.check(q0 + walk.fraction * delta), reason
+        )

@@ -1,4 +1,5 @@
 """The Remote Centre of Motion constraint and the tool-segment geometry it is checked on."""
+
 from __future__ import annotations
 
 import math
@@ -38,6 +39,7 @@ class RcmConstraint:
     tool base outside this sphere around the port (0 = off). max_tilt [rad]: max angle between the
     tool axis and the inward normal (0 = half-space check only).
     """
+
     point: np.ndarray
     outward_normal: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tolerance: float = 0.01
@@ -49,10 +51,15 @@ class RcmConstraint:
         normal = _vector(self.outward_normal, "rcm.outward_normal")
         norm = float(np.linalg.norm(normal))
         if norm != 0.0 and abs(norm - 1.0) > 1e-6:
-            raise ConstraintError(f"rcm.outward_normal must be a unit vector (or zero), its norm is {norm:.6g}")
+            raise ConstraintError(
+                f"rcm.outward_normal must be a unit vector (or zero), its norm is {norm:.6g}"
+            )
         object.__setattr__(self, "outward_normal", normal / norm if norm else normal)
-        for name, low, high in (("tolerance", 0.0, 0.1), ("safety_radius", 0.0, 2.0),
-                                ("max_tilt", 0.0, math.pi / 2)):
+        for name, low, high in (
+            ("tolerance", 0.0, 0.1),
+            ("safety_radius", 0.0, 2.0),
+            ("max_tilt", 0.0, math.pi / 2),
+        ):
             value = float(getattr(self, name))
             if not math.isfinite(value) or value < low or value > high:
                 raise ConstraintError(f"rcm.{name} must be in [{low}, {high}], got {value}")
@@ -60,15 +67,18 @@ class RcmConstraint:
         if self.tolerance == 0.0:
             raise ConstraintError("rcm.tolerance must be positive")
         if self.max_tilt > 0.0 and not norm:
-            raise ConstraintError("rcm.max_tilt needs a unit rcm.outward_normal; the normal is zero "
-                                  "(zero = no orientation or tilt check)")
+            raise ConstraintError(
+                "rcm.max_tilt needs a unit rcm.outward_normal; the normal is "
+                "zero "
+                "(zero = no orientation or tilt check)"
+            )
 
     @property
     def has_orientation(self) -> bool:
         return bool(np.any(self.outward_normal))
 
     @classmethod
-    def from_dict(cls, values: dict) -> "RcmConstraint":
+    def from_dict(cls, values: dict) -> RcmConstraint:
         check_known_fields(cls, values, "rcm fields", ConstraintError)
         if "point" not in values:
             raise ConstraintError("rcm.point is required")
@@ -78,11 +88,12 @@ class RcmConstraint:
 @dataclass(frozen=True)
 class ToolGeometry:
     """Where the tool segment (base b to tip t) lies relative to the port p."""
-    rcm_distance: float   # [m] distance of p from the segment b-t
-    foot: float           # where p projects on the tool axis, as a fraction of b-t (0 = base, 1 = tip)
-    axis: np.ndarray      # unit base-to-tip direction
+
+    rcm_distance: float  # [m] distance of p from the segment b-t
+    foot: float  # where p projects on the tool axis, as a fraction of b-t (0 = base, 1 = tip)
+    axis: np.ndarray  # unit base-to-tip direction
     base_distance: float  # [m] |b - p|
-    tip_distance: float   # [m] |t - p|
+    tip_distance: float  # [m] |t - p|
 
 
 def tool_geometry(base: np.ndarray, tip: np.ndarray, point: np.ndarray) -> ToolGeometry:
@@ -97,4 +108,6 @@ def tool_geometry(base: np.ndarray, tip: np.ndarray, point: np.ndarray) -> ToolG
     perpendicular = to_point - foot_m * axis
     rcm_distance = math.sqrt(perpendicular @ perpendicular + (foot_m - clamped) ** 2)
     to_tip = tip - point
-    return ToolGeometry(rcm_distance, foot_m / length, axis, base_distance, math.sqrt(to_tip @ to_tip))
+    return ToolGeometry(
+        rcm_distance, foot_m / length, axis, base_distance, math.sqrt(to_tip @ to_tip)
+    )

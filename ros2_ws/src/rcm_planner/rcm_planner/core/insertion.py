@@ -1,56 +1,60 @@
-"""Insertion and retraction through the port: the hybrid plan from outside the body to under the RCM.
+"""Insertion and retraction through the port: the hybrid plan from outside the body to under the
+RCM.
 
 Insertion (one trajectory, three phases):
   approach    free-space planning (no RCM; the needle clears the body like every link) from the
               start to the approach pose: the needle on the insertion axis, its tip
               `approach_distance` outside the port
   insertion   the tip on a straight line along the axis to `insertion_depth` past the port: each
-              configuration solved from the last one (tip on the line, axis through the port), timed
-              at the slow tip speed
+              configuration solved from the last one (tip on the line, axis through the port),
+              timed at the slow tip speed
   rcm_motion  the plan service's planner under the RCM to goal / goal_tip, when one is given
-The insertion axis is the port's inward normal, or tilted from it up to rcm.max_tilt when the normal
-is not reachable.
+The insertion axis is the port's inward normal, or tilted from it up to rcm.max_tilt when the
+normal is not reachable.
 
 Retraction (retract: true) reverses it: from a configuration with the needle through the port, out
-along the needle's own axis until the tip is `approach_distance` outside (retraction), then free-space
-to `goal`, when one is given (departure). When the arm cannot pull the needle out along its own axis
-(reach, collisions), an RCM motion first turns it about the port to an insertion axis it can leave
-along (rcm_motion, retraction, departure).
+along the needle's own axis until the tip is `approach_distance` outside (retraction), then
+free-space to `goal`, when one is given (departure). When the arm cannot pull the needle out along
+its own axis (reach, collisions), an RCM motion first turns it about the port to an insertion axis
+it can leave along (rcm_motion, retraction, departure).
 """
+
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .checks import NEEDLE_MODES, CheckReport
-from .constraint import RcmConstraint, tool_geometry
+from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .insertion_line import StraightLines, insertion_axes
-from .metrics import PlanMetrics, path_metrics
+from .metrics import PlanMetrics
+from .phases import InsertionResult, compose
 from .pipeline import PlanRequest, RcmPlanner
-from .postprocess import TimeParameterizationError, TimedTrajectory
+from .postprocess import TimedTrajectory, TimeParameterizationError
 from .requests import ErrorCode, PlanError
 from .search import PlanningTask
 from .space import ConstrainedSpace
 
-MAX_APPROACH_DISTANCE = 0.5   # m
-APPROACH_RESTARTS = 8         # random IK restarts per axis, after the seeds (start, pose continuation)
+MAX_APPROACH_DISTANCE = 0.5  # m
+APPROACH_RESTARTS = 8  # random IK restarts per axis, after the seeds (start, pose continuation)
 FREE_SPACE_PLANNER = "rrt_connect"
 
 
 @dataclass(frozen=True)
 class InsertionRequest:
     """Mirrors rcm_msgs/srv/PlanInsertion: zero / empty / None = default."""
+
     start: np.ndarray | None = None
     constraint: RcmConstraint | None = None
     approach_distance: float = 0.0
     insertion_depth: float = 0.0
     goal: np.ndarray | None = None
     goal_tip: np.ndarray | None = None
-    planner: str = ""            # free-space phase (approach / departure)
+    planner: str = ""  # free-space phase (approach / departure)
     retract: bool = False
     seed: int = 0
     time_limit: float = 0.0
@@ -59,45 +63,22 @@ class InsertionRequest:
 @dataclass(frozen=True)
 class _Job:
     """One request's validated fields, its checkers (by needle mode) and straight lines."""
+
     start: np.ndarray
     goal: np.ndarray | None
     goal_tip: np.ndarray | None
     constraint: RcmConstraint
     checkers: dict
     lines: StraightLines
-    approach: float               # m
-    depth: float                  # m
+    approach: float  # m
+    depth: float  # m
     free_planner: str
     seed: int
-    started: float                # time.perf_counter() at arrival
+    started: float  # time.perf_counter() at arrival
     deadline: float
 
     def remaining(self) -> float:
         return max(1e-3, self.deadline - time.perf_counter())
-
-
-@dataclass
-class InsertionResult:
-    success: bool
-    code: ErrorCode
-    message: str
-    trajectory: TimedTrajectory | None = None
-    phase_names: list[str] = field(default_factory=list)
-    phase_starts: list[float] = field(default_factory=list)   # s from the trajectory's start
-    through_port: tuple[int, int] | None = None   # trajectory points [first, last) with the needle inserted
-    metrics: PlanMetrics | None = None
-    axis: np.ndarray | None = None                 # unit insertion direction (base -> tip)
-
-    @property
-    def port_crossing_time(self) -> float:
-        """[s] When the tip passes the port: inward (insertion) or outward (retraction); -1 = never."""
-        if self.trajectory is None or self.through_port is None or self.through_port[1] <= self.through_port[0]:
-            return -1.0
-        first, last = self.through_port
-        times = self.trajectory.times
-        if "retraction" in self.phase_names:
-            return float(times[min(last, len(times) - 1)])
-        return float(times[first])
 
 
 class InsertionPlanner:
@@ -113,35 +94,73 @@ class InsertionPlanner:
         try:
             job = self._job(request, started)
             phases, axis = self._retraction(job) if request.retract else self._insertion(job)
-            return self._result(phases, axis, job.constraint, started)
+            return compose(self.robot, phases, axis, job.constraint.point, started)
         except PlanError as error:
-            return InsertionResult(False, error.code, str(error),
-                                   metrics=PlanMetrics.of_failure(time.perf_counter() - started))
+            return InsertionResult(
+                False,
+                error.code,
+                str(error),
+                metrics=PlanMetrics.of_failure(time.perf_counter() - started),
+            )
 
     # -- request -------------------------------------------------------------------------------
     def _job(self, request: InsertionRequest, started: float) -> _Job:
-        planner, robot, settings, validator = self.planner, self.robot, self.settings, self.planner.validator
+        planner, robot, settings, validator = (
+            self.planner,
+            self.robot,
+            self.settings,
+            self.planner.validator,
+        )
         constraint = planner.request_constraint(request.constraint)
         if not constraint.has_orientation:
-            raise PlanError(ErrorCode.INVALID_REQUEST, "insertion needs the port's rcm.outward_normal (the "
-                            "insertion axis is its inward direction); it is zero")
-        approach = validator.positive(request.approach_distance, "approach_distance", MAX_APPROACH_DISTANCE,
-                                      settings.approach_distance)
-        depth = validator.positive(request.insertion_depth, "insertion_depth", robot.tool_length,
-                                   settings.insertion_depth)
+            raise PlanError(
+                ErrorCode.INVALID_REQUEST,
+                "insertion needs the port's "
+                "rcm.outward_normal (the "
+                "insertion axis is its inward direction); it is zero",
+            )
+        approach = validator.positive(
+            request.approach_distance,
+            "approach_distance",
+            MAX_APPROACH_DISTANCE,
+            settings.approach_distance,
+        )
+        depth = validator.positive(
+            request.insertion_depth, "insertion_depth", robot.tool_length, settings.insertion_depth
+        )
         if planner.checks.safety_radius and 0.0 < constraint.safety_radius < depth:
-            raise PlanError(ErrorCode.INVALID_REQUEST, f"insertion_depth {depth:g} m takes the tip out of the "
-                            f"safety sphere (rcm.safety_radius {constraint.safety_radius:g} m)")
+            raise PlanError(
+                ErrorCode.INVALID_REQUEST,
+                f"insertion_depth {depth:g} m takes the "
+                "tip out of the "
+                f"safety sphere (rcm.safety_radius {constraint.safety_radius:g} m)",
+            )
         time_limit = validator.time_limit(request.time_limit, settings.time_limit)
         free_planner = validator.planner(request.planner, FREE_SPACE_PLANNER)
         start, goal = validator.start(request.start), validator.goal(request.goal)
         if request.retract and request.goal_tip is not None:
-            raise PlanError(ErrorCode.INVALID_REQUEST, "goal_tip has no meaning for a retraction: give goal "
-                            "(7 joint angles, needle outside the body) to move on to after it, or nothing")
+            raise PlanError(
+                ErrorCode.INVALID_REQUEST,
+                "goal_tip has no meaning for a "
+                "retraction: give goal "
+                "(7 joint angles, needle outside the body) to move on to after it, "
+                "or nothing",
+            )
         checkers = {mode: planner.checker(constraint, mode) for mode in NEEDLE_MODES}
-        return _Job(start, goal, validator.goal_tip(request.goal_tip), constraint, checkers,
-                    StraightLines(robot, checkers, settings.insertion_step), approach, depth, free_planner,
-                    request.seed, started, started + time_limit)
+        return _Job(
+            start,
+            goal,
+            validator.goal_tip(request.goal_tip),
+            constraint,
+            checkers,
+            StraightLines(robot, checkers, settings.insertion_step),
+            approach,
+            depth,
+            free_planner,
+            request.seed,
+            started,
+            started + time_limit,
+        )
 
     # -- phases --------------------------------------------------------------------------------
     def _insertion(self, job: _Job):
@@ -149,20 +168,29 @@ class InsertionPlanner:
         if not report.ok:
             raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, job))
         line, axis = self._insertion_line(job)
-        phases = [("approach", *self._free_motion(job, job.start, line[0], "the approach pose")),
-                  ("insertion", self._time_line(job, line, job.constraint.point, axis), None)]
+        phases = [
+            ("approach", *self._free_motion(job, job.start, line[0], "the approach pose")),
+            ("insertion", self._time_line(job, line, job.constraint.point, axis), None),
+        ]
         if job.goal is not None or job.goal_tip is not None:
-            result = self.planner.plan(PlanRequest(start=line[-1], goal=job.goal, goal_tip=job.goal_tip,
-                                                   constraint=job.constraint, seed=job.seed,
-                                                   time_limit=job.remaining()))
+            result = self.planner.plan(
+                PlanRequest(
+                    start=line[-1],
+                    goal=job.goal,
+                    goal_tip=job.goal_tip,
+                    constraint=job.constraint,
+                    seed=job.seed,
+                    time_limit=job.remaining(),
+                )
+            )
             if not result.success:
                 raise PlanError(result.code, f"rcm_motion after the insertion: {result.message}")
             phases.append(("rcm_motion", result.trajectory, result.search))
         return phases, axis
 
     def _insertion_line(self, job: _Job) -> tuple[np.ndarray, np.ndarray]:
-        """The first insertion axis (normal, then tilted rings) with an approach pose and a straight
-        line from it to the depth: the line's configurations and the axis."""
+        """The first insertion axis (normal, then tilted rings) with an approach pose and a
+        straight line from it to the depth: the line's configurations and the axis."""
         constraint, approach = job.constraint, job.approach
         rng = np.random.default_rng(job.seed if job.seed else None)
         reasons, tilt, inward = [], 0.0, -constraint.outward_normal
@@ -171,8 +199,14 @@ class InsertionPlanner:
                 break
             tilt = max(tilt, math.acos(max(-1.0, min(1.0, float(axis @ inward)))))
             target = constraint.point - approach * axis
-            seeds = [q for q in (job.lines.pose_continuation(job.start, target, axis), job.start) if q is not None]
-            ik = solve_tip_ik(job.checkers["outside"], target, seeds, rng, random_restarts=APPROACH_RESTARTS)
+            seeds = [
+                q
+                for q in (job.lines.pose_continuation(job.start, target, axis), job.start)
+                if q is not None
+            ]
+            ik = solve_tip_ik(
+                job.checkers["outside"], target, seeds, rng, random_restarts=APPROACH_RESTARTS
+            )
             if ik.q is None:
                 reasons.append(f"approach pose: {ik.reason}")
                 continue
@@ -181,19 +215,30 @@ class InsertionPlanner:
             except PlanError as error:
                 reasons.append(f"insertion: {error}")
         tried = f"{len(reasons)} insertion ax{'i' if len(reasons) == 1 else 'e'}s"
-        raise PlanError(ErrorCode.PORT_UNREACHABLE,
-                        f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} deg from the inward "
-                        f"normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, approach_distance "
-                        f"{approach:g} m, insertion_depth {job.depth:g} m); along the normal: {reasons[0]}")
+        raise PlanError(
+            ErrorCode.PORT_UNREACHABLE,
+            f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} "
+            "deg from the inward "
+            f"normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, "
+            "approach_distance "
+            f"{approach:g} m, insertion_depth {job.depth:g} m); along the normal: "
+            f"{reasons[0]}",
+        )
 
     def _retraction(self, job: _Job):
         report = job.checkers["through_port"].check(job.start)
         if not report.ok:
-            raise PlanError(ErrorCode.INVALID_START, f"a retraction starts with the needle through the port; the "
-                            f"start violates {report.message()}")
+            raise PlanError(
+                ErrorCode.INVALID_START,
+                "a retraction starts with the needle "
+                "through the port; the "
+                f"start violates {report.message()}",
+            )
         if job.goal is not None and not (report := job.checkers["outside"].check(job.goal)).ok:
-            raise PlanError(ErrorCode.INVALID_GOAL, f"goal (after the retraction, needle outside) violates "
-                            f"{report.message()}")
+            raise PlanError(
+                ErrorCode.INVALID_GOAL,
+                f"goal (after the retraction, needle outside) violates {report.message()}",
+            )
         base, tip = self.robot.create_data().tool(job.start)
         axis = (tip - base) / np.linalg.norm(tip - base)
         # Out along the needle's own axis: its point nearest the port stays where it is.
@@ -203,8 +248,9 @@ class InsertionPlanner:
         try:
             line = job.lines.line(job.start, anchor, axis, inserted, -job.approach)
         except PlanError as straight:
-            # Along its own axis the needle cannot come out (the arm's reach, a collision): turn it about
-            # the port first, under the RCM, to an axis it can leave along, as an insertion would enter.
+            # Along its own axis the needle cannot come out (the arm's reach, a collision): turn it
+            # about the port first, under the RCM, to an axis it can leave along, as an insertion
+            # would enter.
             line, axis, motion = self._turn_for_retraction(job, inserted, straight)
             anchor = job.constraint.point
             phases.append(("rcm_motion", motion.trajectory, motion.search))
@@ -214,100 +260,101 @@ class InsertionPlanner:
         return phases, axis
 
     def _turn_for_retraction(self, job: _Job, depth: float, straight: PlanError):
-        """The first insertion axis (normal, then tilted rings) with a configuration at the needle's
-        depth from which the needle comes out along it, and an RCM motion from the start to it."""
+        """The first insertion axis (normal, then tilted rings) with a configuration at the
+        needle's depth from which the needle comes out along it, and an RCM motion from the start
+        to it."""
         constraint = job.constraint
         rng = np.random.default_rng(job.seed if job.seed else None)
         for axis in insertion_axes(constraint):
             if time.perf_counter() > job.deadline:
                 break
-            ik = solve_tip_ik(job.checkers["through_port"], constraint.point + depth * axis, [job.start], rng,
-                              random_restarts=APPROACH_RESTARTS)
+            ik = solve_tip_ik(
+                job.checkers["through_port"],
+                constraint.point + depth * axis,
+                [job.start],
+                rng,
+                random_restarts=APPROACH_RESTARTS,
+            )
             if ik.q is None:
                 continue
             try:
                 line = job.lines.line(ik.q, constraint.point, axis, depth, -job.approach)
             except PlanError:
                 continue
-            motion = self.planner.plan(PlanRequest(start=job.start, goal=ik.q, constraint=constraint, seed=job.seed,
-                                                   time_limit=job.remaining()))
+            motion = self.planner.plan(
+                PlanRequest(
+                    start=job.start,
+                    goal=ik.q,
+                    constraint=constraint,
+                    seed=job.seed,
+                    time_limit=job.remaining(),
+                )
+            )
             if motion.success:
                 return line, axis, motion
-        raise PlanError(ErrorCode.NO_SOLUTION, f"the needle cannot come out along its axis ({straight}), nor "
-                        f"along an axis within rcm.max_tilt of the inward normal it could turn to under the RCM")
+        raise PlanError(
+            ErrorCode.NO_SOLUTION,
+            "the needle cannot come out along its axis "
+            f"({straight}), nor "
+            "along an axis within rcm.max_tilt of the inward normal it could turn "
+            "to under the RCM",
+        )
 
     def _start_outside_message(self, report: CheckReport, job: _Job) -> str:
         if job.checkers["through_port"].check(job.start).ok:
-            return ("the needle is already through the port at the start: plan under the RCM with "
-                    "/rcm_planner/plan, or retract first (retract: true)")
+            return (
+                "the needle is already through the port at the start: plan under the RCM with "
+                "/rcm_planner/plan, or retract first (retract: true)"
+            )
         body, shaft = self.planner.patient, self.robot.shaft.name
-        if body is not None and any(v.name == "obstacles" and v.detail == f"{body.name} / {shaft}"
-                                    for v in report.failures):
-            return (f"the needle is in the patient body {body.name!r} at the start, but not through the port: "
-                    f"no approach from there ({report.message()})")
+        if body is not None and any(
+            v.name == "obstacles" and v.detail == f"{body.name} / {shaft}" for v in report.failures
+        ):
+            return (
+                f"the needle is in the patient body {body.name!r} at the start, but not "
+                "through the port: "
+                f"no approach from there ({report.message()})"
+            )
         return f"start (needle outside the body before the approach) violates {report.message()}"
 
     def _time_line(self, job: _Job, line, anchor, axis) -> TimedTrajectory:
         space = ConstrainedSpace(job.lines.checker(anchor, axis), projection=False)
         try:
-            return self.planner.time_path(space, line, tip_speed=self.settings.insertion_speed,
-                                          tip_acceleration=self.settings.insertion_acceleration)
+            return self.planner.time_path(
+                space,
+                line,
+                tip_speed=self.settings.insertion_speed,
+                tip_acceleration=self.settings.insertion_acceleration,
+            )
         except TimeParameterizationError as error:
-            raise PlanError(ErrorCode.NO_SOLUTION, f"timing the straight needle motion failed: {error}") from error
+            raise PlanError(
+                ErrorCode.NO_SOLUTION, f"timing the straight needle motion failed: {error}"
+            ) from error
 
     def _free_motion(self, job: _Job, start, goal, what):
-        """Collision-free joint-space motion with the needle outside the body (no RCM): the trajectory
-        and its search (None when already there)."""
+        """Collision-free joint-space motion with the needle outside the body (no RCM): the
+        trajectory and its search (None when already there)."""
         if np.linalg.norm(goal - start) <= 1e-9:
-            return TimedTrajectory(np.array([0.0]), start[None].copy(), np.zeros((1, start.size))), None
+            return TimedTrajectory(
+                np.array([0.0]), start[None].copy(), np.zeros((1, start.size))
+            ), None
         planner, name = self.planner, job.free_planner
         settings = self.settings.planners[name]
-        task = PlanningTask(start=start, goal=goal, goal_tolerance=planner.problem.goal_tolerance,
-                            max_iterations=settings.max_iterations, until_solved=True,
-                            time_limit=max(1e-3, job.deadline - job.started), step=settings.max_step, seed=job.seed)
-        trajectory, search, _ = planner.search_and_time(name, ConstrainedSpace(job.checkers["outside"], False), task,
-                                                        job.started, what=f"free space to {what}")
+        task = PlanningTask(
+            start=start,
+            goal=goal,
+            goal_tolerance=planner.problem.goal_tolerance,
+            max_iterations=settings.max_iterations,
+            until_solved=True,
+            time_limit=max(1e-3, job.deadline - job.started),
+            step=settings.max_step,
+            seed=job.seed,
+        )
+        trajectory, search, _ = planner.search_and_time(
+            name,
+            ConstrainedSpace(job.checkers["outside"], False),
+            task,
+            job.started,
+            what=f"free space to {what}",
+        )
         return trajectory, search
-
-    # -- result --------------------------------------------------------------------------------
-    def _result(self, phases, axis, constraint, started) -> InsertionResult:
-        names, starts, times, positions, velocities = [], [], [], [], []
-        offset, first = 0.0, 0
-        ranges = {}
-        for name, piece, _ in phases:
-            skip = 1 if positions else 0   # each phase starts where the last one ended
-            names.append(name)
-            starts.append(offset)
-            times.append(piece.times[skip:] + offset)
-            positions.append(piece.positions[skip:])
-            velocities.append(piece.velocities[skip:])
-            ranges[name] = (first - skip, first + len(positions[-1]))
-            first += len(positions[-1])
-            offset += piece.duration
-        trajectory = TimedTrajectory(np.concatenate(times), np.vstack(positions), np.vstack(velocities))
-        through_port = self._through_port(trajectory.positions, ranges, constraint)
-        searches = [search for _, _, search in phases if search is not None]
-        metrics = path_metrics(self.robot.create_data(), trajectory.positions, trajectory.positions[-1],
-                               constraint.point, planning_time=time.perf_counter() - started,
-                               iterations=sum(s.iterations for s in searches), nodes=sum(s.nodes for s in searches),
-                               through_port=through_port)
-        rcm = (f", max RCM error while inserted {metrics.max_rcm_error * 1e3:.3f} mm"
-               if through_port[1] > through_port[0] else "")
-        message = (f"{' -> '.join(names)}: {len(trajectory.times)} points over {trajectory.duration:.2f} s "
-                   f"(phases start at {', '.join(f'{t:.2f}' for t in starts)} s){rcm}")
-        return InsertionResult(True, ErrorCode.SUCCESS, message, trajectory, names, starts, through_port,
-                               metrics, axis)
-
-    def _through_port(self, positions, ranges, constraint) -> tuple[int, int]:
-        """The points [first, last) with the needle through the port: from where the insertion's tip
-        passes the port to the end, or from the start to where the retraction's tip leaves it."""
-        data = self.robot.create_data()
-
-        def past_port(i) -> bool:
-            return tool_geometry(*data.tool(positions[i]), constraint.point).foot < 1.0
-
-        if "insertion" in ranges:
-            low, high = ranges["insertion"]
-            return next((i for i in range(low, high) if past_port(i)), high), len(positions)
-        low, high = ranges["retraction"]
-        return 0, next((i for i in range(high - 1, low - 1, -1) if past_port(i)), low - 1) + 1

@@ -2,6 +2,7 @@
 configurations that keep the tip on a line through the port (minimum-norm IK steps) and the checks
 of such a line. The phase planner (insertion.py) strings them together with free-space motions.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,12 +15,14 @@ from .ik import track_tip
 from .requests import ErrorCode, PlanError
 from .robot import RobotData, RobotModel
 
-TILT_STEP = math.radians(15.0)  # rings of tilted insertion axes tried when the normal is not reachable
-AZIMUTHS = 6                    # axes per ring
-MAX_AXES = 25                   # insertion axes tried at most: the normal and four rings (to 60 deg)
-LINE_TOLERANCE = 1e-9           # m: IK residual of every configuration on the insertion line
+TILT_STEP = math.radians(
+    15.0
+)  # rings of tilted insertion axes tried when the normal is not reachable
+AZIMUTHS = 6  # axes per ring
+MAX_AXES = 25  # insertion axes tried at most: the normal and four rings (to 60 deg)
+LINE_TOLERANCE = 1e-9  # m: IK residual of every configuration on the insertion line
 LINE_ITERATIONS = 20
-CONTINUATION_STEPS = 20         # tool poses between the start's and the approach pose's (IK seed)
+CONTINUATION_STEPS = 20  # tool poses between the start's and the approach pose's (IK seed)
 
 
 class LineChecker:
@@ -59,37 +62,55 @@ def insertion_axes(constraint: RcmConstraint) -> list[np.ndarray]:
     while tilt <= constraint.max_tilt + 1e-9 and len(axes) < MAX_AXES:
         for k in range(AZIMUTHS):
             turn = 2.0 * math.pi * (k + 0.5 * (round(tilt / TILT_STEP) % 2)) / AZIMUTHS
-            axes.append(math.cos(tilt) * inward + math.sin(tilt) * (math.cos(turn) * first + math.sin(turn) * second))
+            axes.append(
+                math.cos(tilt) * inward
+                + math.sin(tilt) * (math.cos(turn) * first + math.sin(turn) * second)
+            )
         tilt += TILT_STEP
     return axes[:MAX_AXES]
 
 
 class StraightLines:
-    """Lines of one request: `checkers` maps the needle modes (through_port, outside, on_axis) to the
-    request's checkers; `step` [m] is the tip travel between solved configurations."""
+    """Lines of one request: `checkers` maps the needle modes (through_port, outside, on_axis) to
+    the request's checkers; `step` [m] is the tip travel between solved configurations."""
 
     def __init__(self, robot: RobotModel, checkers: dict, step: float):
         self.robot, self.checkers, self.step = robot, checkers, step
 
     def pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
-        """An IK seed for the approach pose connected to the start: the tool pose moved in steps from
-        the start's to the target's (tip on a straight line, axis turned about one fixed direction),
-        each solved from the last. Random restarts land in far-off postures (flipped wrists)."""
+        """An IK seed for the approach pose connected to the start: the tool pose moved in steps
+        from the start's to the target's (tip on a straight line, axis turned about one fixed
+        direction), each solved from the last. Random restarts land in far-off postures (flipped
+        wrists)."""
         data = RobotData(self.robot)
         base, tip = data.tool(start)
         start_axis = (tip - base) / np.linalg.norm(tip - base)
         turn = np.cross(start_axis, axis)
         angle = math.atan2(float(np.linalg.norm(turn)), float(start_axis @ axis))
-        turn = turn / np.linalg.norm(turn) if np.linalg.norm(turn) > 1e-12 else unit_perpendiculars(axis)[0]
+        turn = (
+            turn / np.linalg.norm(turn)
+            if np.linalg.norm(turn) > 1e-12
+            else unit_perpendiculars(axis)[0]
+        )
         q = np.asarray(start, dtype=float)
         for k in range(1, CONTINUATION_STEPS + 1):
             fraction = k / CONTINUATION_STEPS
-            a = angle * fraction   # Rodrigues: start_axis turned by a about `turn`
-            direction = (start_axis * math.cos(a) + np.cross(turn, start_axis) * math.sin(a) +
-                         turn * float(turn @ start_axis) * (1.0 - math.cos(a)))
+            a = angle * fraction  # Rodrigues: start_axis turned by a about `turn`
+            direction = (
+                start_axis * math.cos(a)
+                + np.cross(turn, start_axis) * math.sin(a)
+                + turn * float(turn @ start_axis) * (1.0 - math.cos(a))
+            )
             target = tip + fraction * (tip_target - tip)
-            q, residual = track_tip(data, q, target, target - 0.3 * direction, tolerance=1e-6,
-                                    iterations=LINE_ITERATIONS, damping=1e-6)
+            q, residual = track_tip(
+                data,
+                q,
+                target,
+                target - 0.3 * direction,
+                tolerance=1e-6,
+                iterations=LINE_ITERATIONS,
+                damping=1e-6,
+            )
             if residual > 1e-6:
                 return None
         return q
@@ -107,31 +128,51 @@ class StraightLines:
             q = self._solve_on_line(data, path[-1], anchor + s * axis, anchor, s)
             report = line_checker.check(q)
             if not report.ok:
-                raise PlanError(ErrorCode.NO_SOLUTION, f"at tip depth {s * 1e3:+.1f} mm past the port: "
-                                f"{report.message()}")
+                raise PlanError(
+                    ErrorCode.NO_SOLUTION,
+                    f"at tip depth {s * 1e3:+.1f} mm past the port: {report.message()}",
+                )
             edge = line_checker.check_edge(path[-1], q)
             if not edge.ok:
-                raise PlanError(ErrorCode.NO_SOLUTION, f"between tip depths "
-                                f"{(s - (s_to - s_from) / count) * 1e3:+.1f} mm and {s * 1e3:+.1f} mm past the "
-                                f"port: {edge.reason}: {edge.failure.message() if edge.failure else ''}")
+                raise PlanError(
+                    ErrorCode.NO_SOLUTION,
+                    f"between tip depths "
+                    f"{(s - (s_to - s_from) / count) * 1e3:+.1f} mm and "
+                    f"{s * 1e3:+.1f} mm past the "
+                    f"port: {edge.reason}: "
+                    f"{edge.failure.message() if edge.failure else ''}",
+                )
             path.append(q)
         return np.array(path)
 
     def _solve_on_line(self, data, q, target, anchor, s) -> np.ndarray:
         robot = self.robot
-        q, residual = track_tip(data, q, target, anchor, tolerance=LINE_TOLERANCE, iterations=LINE_ITERATIONS)
+        q, residual = track_tip(
+            data, q, target, anchor, tolerance=LINE_TOLERANCE, iterations=LINE_ITERATIONS
+        )
         if residual <= LINE_TOLERANCE:
             return q
-        at_limit = [name for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper)
-                    if value <= low or value >= high]
-        why = f": {', '.join(at_limit)} at {'its limit' if len(at_limit) == 1 else 'their limits'}" if at_limit else ""
-        raise PlanError(ErrorCode.NO_SOLUTION, f"at tip depth {s * 1e3:+.1f} mm past the port no configuration "
-                        f"keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}")
+        at_limit = [
+            name
+            for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper)
+            if value <= low or value >= high
+        ]
+        why = (
+            f": {', '.join(at_limit)} at {'its limit' if len(at_limit) == 1 else 'their limits'}"
+            if at_limit
+            else ""
+        )
+        raise PlanError(
+            ErrorCode.NO_SOLUTION,
+            f"at tip depth {s * 1e3:+.1f} mm past the port "
+            "no configuration "
+            f"keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}",
+        )
 
     def checker(self, anchor, axis) -> LineChecker:
         data = RobotData(self.robot)
-        # Past the port by half a step: at the port itself the tip sits on the body's surface, where the
-        # port checks have no margin left to certify an edge with.
+        # Past the port by half a step: at the port itself the tip sits on the body's surface,
+        # where the port checks have no margin left to certify an edge with.
         threshold = 0.5 * self.step
 
         def inside(q) -> bool:

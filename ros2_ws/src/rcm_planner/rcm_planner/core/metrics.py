@@ -1,6 +1,7 @@
 """The one place every user-visible figure of a plan or of a measured motion is computed (service
 response, CLI, demo, benchmark all call `path_metrics`; the demo and bag inspection judge measured
 configurations with `body_entry_violation`)."""
+
 from __future__ import annotations
 
 import math
@@ -19,12 +20,12 @@ DENSE_RESOLUTION = 1e-3  # m
 
 @dataclass(frozen=True)
 class PlanMetrics:
-    planning_time: float      # s
+    planning_time: float  # s
     iterations: int
     nodes: int
-    path_length: float        # rad, sum of joint-space L2 lengths of all edges
-    distance_to_goal: float   # rad, L2 of the last waypoint to the goal
-    max_rcm_error: float      # m, over the densely interpolated path
+    path_length: float  # rad, sum of joint-space L2 lengths of all edges
+    distance_to_goal: float  # rad, L2 of the last waypoint to the goal
+    max_rcm_error: float  # m, over the densely interpolated path
     waypoints: int
     time_to_first_solution: float = math.nan  # s (benchmarks)
 
@@ -32,7 +33,7 @@ class PlanMetrics:
         return asdict(self)
 
     @classmethod
-    def of_failure(cls, planning_time: float) -> "PlanMetrics":
+    def of_failure(cls, planning_time: float) -> PlanMetrics:
         """A request that produced no path: how long it took, nothing else."""
         return cls(planning_time, 0, 0, math.nan, math.nan, math.nan, 0)
 
@@ -42,8 +43,12 @@ def path_length(path: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
 
 
-def max_rcm_error(robot_data: RobotData, path: np.ndarray, point: np.ndarray,
-                  resolution: float = DENSE_RESOLUTION) -> float:
+def max_rcm_error(
+    robot_data: RobotData,
+    path: np.ndarray,
+    point: np.ndarray,
+    resolution: float = DENSE_RESOLUTION,
+) -> float:
     """Max distance of the port point from the tool segment along the piecewise-linear path."""
     path = np.asarray(path, dtype=float)
     weights = robot_data.robot.tool_motion_weights("segment")
@@ -56,32 +61,50 @@ def max_rcm_error(robot_data: RobotData, path: np.ndarray, point: np.ndarray,
     return worst
 
 
-def path_metrics(robot_data: RobotData, path, goal, point, *, planning_time: float, iterations: int,
-                 nodes: int, time_to_first_solution: float = math.nan,
-                 through_port: tuple[int, int] | None = None) -> PlanMetrics:
-    """through_port: the waypoints [first, last) where the needle is through the port (insertion and
-    retraction plans); the RCM error counts there only. None: the whole path."""
+def path_metrics(
+    robot_data: RobotData,
+    path,
+    goal,
+    point,
+    *,
+    planning_time: float,
+    iterations: int,
+    nodes: int,
+    time_to_first_solution: float = math.nan,
+    through_port: tuple[int, int] | None = None,
+) -> PlanMetrics:
+    """through_port: the waypoints [first, last) where the needle is through the port (insertion
+    and retraction plans); the RCM error counts there only. None: the whole path."""
     path = np.asarray(path, dtype=float)
     first, last = through_port or (0, len(path))
     if len(path) == 0:
-        return PlanMetrics(planning_time, iterations, nodes, 0.0, math.nan, math.nan, 0,
-                           time_to_first_solution)
-    return PlanMetrics(planning_time=planning_time, iterations=iterations, nodes=nodes,
-                       path_length=path_length(path),
-                       distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
-                       max_rcm_error=max_rcm_error(robot_data, path[first:last], point) if last > first
-                       else math.nan, waypoints=len(path),
-                       time_to_first_solution=time_to_first_solution)
+        return PlanMetrics(
+            planning_time, iterations, nodes, 0.0, math.nan, math.nan, 0, time_to_first_solution
+        )
+    return PlanMetrics(
+        planning_time=planning_time,
+        iterations=iterations,
+        nodes=nodes,
+        path_length=path_length(path),
+        distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
+        max_rcm_error=max_rcm_error(robot_data, path[first:last], point)
+        if last > first
+        else math.nan,
+        waypoints=len(path),
+        time_to_first_solution=time_to_first_solution,
+    )
 
 
 def body_entry_violation(on_axis, q, data: RobotData | None = None) -> str:
     """Why configuration q is not "outside the body, or inside it through the port only", or "".
-    on_axis: a ValidityChecker with the needle on_axis (every check but the needle / body relation).
+    on_axis: a ValidityChecker with the needle on_axis (every check but the needle / body
+    relation).
 
     For measured motions (the simulator's joint states): every check but the needle's relation to
     the patient body (on_axis), then that relation by geometry: where the needle's axis enters the
     body must lie within the RCM tolerance of the port, and once the tip is past the port the axis
-    must pass within the tolerance of it. `data`: scratch data to reuse over many configurations."""
+    must pass within the tolerance of it. `data`: scratch data to reuse over many
+    configurations."""
     report = on_axis.check(q)
     if not report.ok:
         return report.message()
@@ -90,10 +113,17 @@ def body_entry_violation(on_axis, q, data: RobotData | None = None) -> str:
     if body is not None and (entry := body.entry(base, tip)) is not None:
         off = float(np.linalg.norm(entry - constraint.point))
         if off > constraint.tolerance:
-            return (f"the needle enters the body {off * 1e3:.2f} mm from the port (tolerance "
-                    f"{constraint.tolerance * 1e3:g} mm)")
+            return (
+                f"the needle enters the body {off * 1e3:.2f} mm from the port (tolerance "
+                f"{constraint.tolerance * 1e3:g} mm)"
+            )
     geometry = tool_geometry(base, tip, constraint.point)
-    if geometry.foot < 1.0 and (body is None or body.depth_value(tip) < 1.0) and \
-            geometry.rcm_distance > constraint.tolerance:
-        return f"the tip is past the port with an RCM error of {geometry.rcm_distance * 1e3:.2f} mm"
+    if (
+        geometry.foot < 1.0
+        and (body is None or body.depth_value(tip) < 1.0)
+        and geometry.rcm_distance > constraint.tolerance
+    ):
+        return (
+            f"the tip is past the port with an RCM error of {geometry.rcm_distance * 1e3:.2f} mm"
+        )
     return ""

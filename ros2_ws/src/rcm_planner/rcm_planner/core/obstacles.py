@@ -5,6 +5,7 @@ simulator draws the same problem file); an Obstacle holds one and adds what plan
 collision geometry and, for the patient body, the closed-form quantities of the port checks (is a
 point inside, where does a line enter).
 """
+
 from __future__ import annotations
 
 import math
@@ -14,18 +15,22 @@ from functools import cached_property
 import coal
 import numpy as np
 import pinocchio as pin
-from iiwa_needle_description import SceneError as ObstacleError, Shape, parse_shapes
+
+from iiwa_needle_description import SceneError as ObstacleError
+from iiwa_needle_description import Shape, parse_shapes
 
 __all__ = ["Obstacle", "ObstacleError", "parse_obstacles", "patient_body", "port_violation"]
 
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A scene shape (iiwa_needle_description.Shape: its fields, frame and units) as planning sees it."""
+    """A scene shape (iiwa_needle_description.Shape: its fields, frame and units) as planning sees
+    it."""
+
     shape: Shape
 
     @classmethod
-    def from_dict(cls, values: dict, index: int = 0) -> "Obstacle":
+    def from_dict(cls, values: dict, index: int = 0) -> Obstacle:
         """From one entry of a problem's `obstacles` list (raises ObstacleError)."""
         return cls(Shape.from_dict(values, index))
 
@@ -112,7 +117,7 @@ class Obstacle:
         else:
             a, b, c = direction @ direction, 2.0 * origin @ direction, origin @ origin - 1.0
             if c <= 0.0:
-                return np.asarray(base, dtype=float).copy()   # the base is inside already
+                return np.asarray(base, dtype=float).copy()  # the base is inside already
             discriminant = b * b - 4.0 * a * c
             if a == 0.0 or discriminant < 0.0:
                 return None
@@ -132,8 +137,10 @@ def patient_body(obstacles) -> Obstacle | None:
     return next((o for o in obstacles if o.is_patient), None)
 
 
-PORT_ON_SURFACE = 1e-3              # m: how far off the patient body's surface a port may lie
-PORT_NORMAL_ANGLE = math.radians(5.0)  # max angle between the port's outward normal and the surface's
+PORT_ON_SURFACE = 1e-3  # m: how far off the patient body's surface a port may lie
+PORT_NORMAL_ANGLE = math.radians(
+    5.0
+)  # max angle between the port's outward normal and the surface's
 
 
 def port_violation(body: Obstacle, constraint) -> str:
@@ -142,16 +149,29 @@ def port_violation(body: Obstacle, constraint) -> str:
     off = abs(body.depth_value(constraint.point) - 1.0) * extent
     where = f"rcm.point {np.round(constraint.point, 4).tolist()} m"
     if off > PORT_ON_SURFACE:
-        return (f"{where} is not on the surface of the patient body {body.name!r} (about {off * 1e3:.0f} mm "
-                f"off; at most {PORT_ON_SURFACE * 1e3:g} mm)")
+        return (
+            f"{where} is not on the surface of the patient body {body.name!r} (about "
+            f"{off * 1e3:.0f} mm "
+            f"off; at most {PORT_ON_SURFACE * 1e3:g} mm)"
+        )
     if not constraint.has_orientation:
-        return f"rcm.outward_normal is zero: with the patient body {body.name!r} the port needs its normal"
+        return (
+            f"rcm.outward_normal is zero: with the patient body {body.name!r} the port needs "
+            "its normal"
+        )
     surface = body.surface_normal(constraint.point)
     angle = math.acos(max(-1.0, min(1.0, float(surface @ constraint.outward_normal))))
     if angle > PORT_NORMAL_ANGLE:
-        return (f"rcm.outward_normal is {math.degrees(angle):.1f} deg from the surface normal of {body.name!r} "
-                f"at the port {np.round(surface, 4).tolist()} (at most {math.degrees(PORT_NORMAL_ANGLE):g} deg)")
+        return (
+            f"rcm.outward_normal is {math.degrees(angle):.1f} deg from the surface normal "
+            f"of {body.name!r} "
+            f"at the port {np.round(surface, 4).tolist()} (at most "
+            f"{math.degrees(PORT_NORMAL_ANGLE):g} deg)"
+        )
     if constraint.max_tilt <= 0.0:
-        return (f"rcm.max_tilt is 0: with the patient body {body.name!r} it must be positive (the needle "
-                "must not graze the body surface at the port)")
+        return (
+            f"rcm.max_tilt is 0: with the patient body {body.name!r} it must be positive "
+            "(the needle "
+            "must not graze the body surface at the port)"
+        )
     return ""

@@ -3,6 +3,7 @@
 `RcmPlanner.plan` is what planner_node serves and what the CLI and benchmark call offline; the
 insertion planner (insertion.py) builds on its checkers and `search_and_time`.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,16 +17,30 @@ from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
 from .obstacles import Obstacle, patient_body, port_violation
-from .postprocess import TimeParameterizationError, TimedTrajectory, densify, shortcut, time_parameterize
+from .postprocess import (
+    TimedTrajectory,
+    TimeParameterizationError,
+    densify,
+    shortcut,
+    time_parameterize,
+)
 from .problem import Problem, load_problem
-from .requests import (MAX_GOAL_TOLERANCE, MAX_STEP, ErrorCode, PlanError, RequestValidator, port_in_base)
+from .requests import (
+    MAX_GOAL_TOLERANCE,
+    MAX_STEP,
+    ErrorCode,
+    PlanError,
+    RequestValidator,
+    port_in_base,
+)
 from .robot import RobotModel
 from .search import PLANNER_CLASSES, PlanningTask, SearchResult, SearchStatus
 from .settings import PlannerSettings
 from .space import ConstrainedSpace
 
-# Shares of a request's time_limit (from its arrival): the search stops at the first, shortcutting at
-# the second, leaving the rest for densifying and timing, so that the whole request keeps its limit.
+# Shares of a request's time_limit (from its arrival): the search stops at the first, shortcutting
+# at the second, leaving the rest for densifying and timing, so that the whole request keeps its
+# limit.
 SEARCH_SHARE = 0.75
 SHORTCUT_SHARE = 0.85
 
@@ -33,6 +48,7 @@ SHORTCUT_SHARE = 0.85
 @dataclass(frozen=True)
 class PlanRequest:
     """Mirrors rcm_msgs/srv/PlanPath: zero / empty / None = default."""
+
     planner: str = ""
     start: np.ndarray | None = None
     goal: np.ndarray | None = None
@@ -55,7 +71,7 @@ class PlanResult:
     planner: str = ""
     goal: np.ndarray | None = None
     search: SearchResult | None = None
-    search_time: float = math.nan      # s, the search alone (what OMPL's solve() measures)
+    search_time: float = math.nan  # s, the search alone (what OMPL's solve() measures)
 
 
 class RcmPlanner:
@@ -70,9 +86,14 @@ class RcmPlanner:
         self.validator = RequestValidator(self.robot, self.checks.joint_limits)
         margin = self.settings.execution_margin
         if not 0.0 <= margin < self.problem.constraint.tolerance:
-            raise ValueError(f"execution_margin must be in [0, the tolerance {self.problem.constraint.tolerance:g} m), "
-                             f"got {margin}")
-        self._default_checkers = {mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES}
+            raise ValueError(
+                "execution_margin must be in [0, the tolerance "
+                f"{self.problem.constraint.tolerance:g} m), "
+                f"got {margin}"
+            )
+        self._default_checkers = {
+            mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES
+        }
         self._default_search_checker = self._search_checker(self.problem.constraint)
 
     @property
@@ -85,9 +106,9 @@ class RcmPlanner:
         return patient_body(self.problem.obstacles) if self.checks.obstacles else None
 
     def request_constraint(self, constraint: RcmConstraint | None) -> RcmConstraint:
-        """A request's constraint (None = the default), checked against the robot and the scene: on a
-        patient body, a zero outward normal means the body's surface normal at the port (and a zero
-        max_tilt then the default constraint's)."""
+        """A request's constraint (None = the default), checked against the robot and the scene: on
+        a patient body, a zero outward normal means the body's surface normal at the port (and a
+        zero max_tilt then the default constraint's)."""
         if constraint is None:
             return self.default_constraint
         if violation := port_in_base(self.robot, constraint.point):
@@ -95,21 +116,28 @@ class RcmPlanner:
         body = self.patient
         if body is not None:
             if not constraint.has_orientation:
-                constraint = replace(constraint, outward_normal=body.surface_normal(constraint.point),
-                                     max_tilt=constraint.max_tilt or self.default_constraint.max_tilt)
+                constraint = replace(
+                    constraint,
+                    outward_normal=body.surface_normal(constraint.point),
+                    max_tilt=constraint.max_tilt or self.default_constraint.max_tilt,
+                )
             if violation := port_violation(body, constraint):
                 raise PlanError(ErrorCode.INVALID_REQUEST, violation)
         return constraint
 
-    def checker(self, constraint: RcmConstraint | None = None, needle: str = "through_port") -> ValidityChecker:
-        """The checks of the scene for `constraint` (None = the default) with the needle in the given
-        mode (checks.NEEDLE_MODES)."""
+    def checker(
+        self, constraint: RcmConstraint | None = None, needle: str = "through_port"
+    ) -> ValidityChecker:
+        """The checks of the scene for `constraint` (None = the default) with the needle in the
+        given mode (checks.NEEDLE_MODES)."""
         if constraint is None or constraint is self.default_constraint:
             return self._default_checkers[needle]
         return self._checker(constraint, needle)
 
     def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
-        return ValidityChecker(self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles)
+        return ValidityChecker(
+            self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles
+        )
 
     def _search_checker(self, constraint: RcmConstraint) -> ValidityChecker:
         margin = self.settings.execution_margin
@@ -122,85 +150,160 @@ class RcmPlanner:
         try:
             return self._plan(request, started)
         except PlanError as error:
-            return PlanResult(False, error.code, str(error), metrics=PlanMetrics.of_failure(
-                time.perf_counter() - started), planner=request.planner)
+            return PlanResult(
+                False,
+                error.code,
+                str(error),
+                metrics=PlanMetrics.of_failure(time.perf_counter() - started),
+                planner=request.planner,
+            )
 
-    def _task(self, request: PlanRequest, name: str, start: np.ndarray, goal: np.ndarray) -> PlanningTask:
-        """The search task of a request: its limits, or the planner's and the problem's defaults."""
+    def _task(
+        self, request: PlanRequest, name: str, start: np.ndarray, goal: np.ndarray
+    ) -> PlanningTask:
+        """The search task of a request: its limits, or the planner's and the problem's
+        defaults."""
         settings, validator = self.settings.planners[name], self.validator
-        iterations, given = validator.max_iterations(request.max_iterations, settings.max_iterations)
-        return PlanningTask(start=start, goal=goal, max_iterations=iterations, until_solved=not given,
-                            goal_tolerance=validator.positive(request.goal_tolerance, "goal_tolerance",
-                                                              MAX_GOAL_TOLERANCE, self.problem.goal_tolerance),
-                            time_limit=validator.time_limit(request.time_limit, self.settings.time_limit),
-                            step=validator.positive(request.step_size, "step_size", MAX_STEP, settings.max_step),
-                            seed=request.seed)
+        iterations, given = validator.max_iterations(
+            request.max_iterations, settings.max_iterations
+        )
+        return PlanningTask(
+            start=start,
+            goal=goal,
+            max_iterations=iterations,
+            until_solved=not given,
+            goal_tolerance=validator.positive(
+                request.goal_tolerance,
+                "goal_tolerance",
+                MAX_GOAL_TOLERANCE,
+                self.problem.goal_tolerance,
+            ),
+            time_limit=validator.time_limit(request.time_limit, self.settings.time_limit),
+            step=validator.positive(request.step_size, "step_size", MAX_STEP, settings.max_step),
+            seed=request.seed,
+        )
 
     def _plan(self, request: PlanRequest, started: float) -> PlanResult:
         name = self.validator.planner(request.planner, self.settings.default_planner)
         constraint = self.request_constraint(request.constraint)
         checker = self.checker(constraint)
         start = self.validator.start(request.start)
-        task = self._task(request, name, start, start)   # fields checked before the (slower) goal
+        task = self._task(request, name, start, start)  # fields checked before the (slower) goal
         self._check_start(checker, constraint, start)
         goal = self._goal(request, checker, start)
-        # The execution margin applies when the start and goal allow it (a start measured 9.5 mm off the
-        # port under a 10 mm tolerance does not): then the plan keeps the tolerance itself.
-        search_checker = self._default_search_checker if request.constraint is None else \
-            self._search_checker(constraint)
+        # The execution margin applies when the start and goal allow it (a start measured 9.5 mm
+        # off the port under a 10 mm tolerance does not): then the plan keeps the tolerance itself.
+        search_checker = (
+            self._default_search_checker
+            if request.constraint is None
+            else self._search_checker(constraint)
+        )
         if not (search_checker.is_valid(start) and search_checker.is_valid(goal)):
             search_checker = checker
-        space = ConstrainedSpace(search_checker, projection=self.settings.planners[name].projection)
-        trajectory, search, search_time = self.search_and_time(name, space, replace(task, goal=goal), started)
-        metrics = path_metrics(self.robot.create_data(), trajectory.positions, goal, constraint.point,
-                               planning_time=time.perf_counter() - started, iterations=search.iterations,
-                               nodes=search.nodes, time_to_first_solution=search.time_to_first_solution)
-        message = (f"{name}: {len(trajectory.times)} points over {trajectory.duration:.2f} s, path "
-                   f"{metrics.path_length:.3f} rad, max RCM error {metrics.max_rcm_error * 1e3:.3f} mm")
-        return PlanResult(True, ErrorCode.SUCCESS, message, trajectory, metrics, name, goal, search, search_time)
+        space = ConstrainedSpace(
+            search_checker, projection=self.settings.planners[name].projection
+        )
+        trajectory, search, search_time = self.search_and_time(
+            name, space, replace(task, goal=goal), started
+        )
+        metrics = path_metrics(
+            self.robot.create_data(),
+            trajectory.positions,
+            goal,
+            constraint.point,
+            planning_time=time.perf_counter() - started,
+            iterations=search.iterations,
+            nodes=search.nodes,
+            time_to_first_solution=search.time_to_first_solution,
+        )
+        message = (
+            f"{name}: {len(trajectory.times)} points over {trajectory.duration:.2f} s, "
+            "path "
+            f"{metrics.path_length:.3f} rad, max RCM error "
+            f"{metrics.max_rcm_error * 1e3:.3f} mm"
+        )
+        return PlanResult(
+            True, ErrorCode.SUCCESS, message, trajectory, metrics, name, goal, search, search_time
+        )
 
-    def _check_start(self, checker: ValidityChecker, constraint: RcmConstraint, start: np.ndarray) -> None:
+    def _check_start(
+        self, checker: ValidityChecker, constraint: RcmConstraint, start: np.ndarray
+    ) -> None:
         report = checker.check(start)
         if not report.ok:
             hint = ""
             if self.patient is not None and self._checker(constraint, "outside").check(start).ok:
-                hint = " (the needle is outside the patient: insert it first with /rcm_planner/plan_insertion)"
+                hint = (
+                    " (the needle is outside the patient: insert it first with "
+                    "/rcm_planner/plan_insertion)"
+                )
             raise PlanError(ErrorCode.INVALID_START, f"start violates {report.message()}{hint}")
 
-    def search_and_time(self, name: str, space: ConstrainedSpace, task: PlanningTask, started: float,
-                        what: str = "") -> tuple[TimedTrajectory, SearchResult, float]:
-        """Search, shortcut, densify and time a path for `task` (its time_limit counts from `started`,
-        shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and its time."""
+    def search_and_time(
+        self,
+        name: str,
+        space: ConstrainedSpace,
+        task: PlanningTask,
+        started: float,
+        what: str = "",
+    ) -> tuple[TimedTrajectory, SearchResult, float]:
+        """Search, shortcut, densify and time a path for `task` (its time_limit counts from
+        `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and
+        its time."""
         time_limit = task.time_limit
         search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
-        search = PLANNER_CLASSES[name](space, replace(task, time_limit=search_limit),
-                                       self.settings.planners[name]).solve()
+        search = PLANNER_CLASSES[name](
+            space, replace(task, time_limit=search_limit), self.settings.planners[name]
+        ).solve()
         search_time = time.perf_counter() - started
         what = f"{what}: " if what else ""
         if not search.solved:
-            limit = f"{time_limit:g} s" if search.status == SearchStatus.TIME_LIMIT else \
-                f"{task.max_iterations} iterations"
-            raise PlanError(ErrorCode.NO_SOLUTION,
-                            f"{what}{name} found no path within {search.status.value} ({limit}); closest approach "
-                            f"to the goal {search.best_distance:.4g} rad (goal_tolerance {task.goal_tolerance:g} rad)")
-        path = shortcut(space, search.path, np.random.default_rng(task.seed if task.seed else None),
-                        attempts=self.settings.shortcut_attempts, step=task.step,
-                        deadline=started + SHORTCUT_SHARE * time_limit)
+            limit = (
+                f"{time_limit:g} s"
+                if search.status == SearchStatus.TIME_LIMIT
+                else f"{task.max_iterations} iterations"
+            )
+            raise PlanError(
+                ErrorCode.NO_SOLUTION,
+                f"{what}{name} found no path within {search.status.value} "
+                f"({limit}); closest approach "
+                f"to the goal {search.best_distance:.4g} rad (goal_tolerance "
+                f"{task.goal_tolerance:g} rad)",
+            )
+        path = shortcut(
+            space,
+            search.path,
+            np.random.default_rng(task.seed if task.seed else None),
+            attempts=self.settings.shortcut_attempts,
+            step=task.step,
+            deadline=started + SHORTCUT_SHARE * time_limit,
+        )
         path = densify(space, path, self.settings.densify_gap)
         try:
             trajectory = self.time_path(space, path)
         except TimeParameterizationError as error:
-            raise PlanError(ErrorCode.NO_SOLUTION, f"{what}{name} found a path but timing it failed: {error}") from error
+            raise PlanError(
+                ErrorCode.NO_SOLUTION, f"{what}{name} found a path but timing it failed: {error}"
+            ) from error
         return trajectory, search, search_time
 
-    def time_path(self, space: ConstrainedSpace, path: np.ndarray, **tip_limits) -> TimedTrajectory:
+    def time_path(
+        self, space: ConstrainedSpace, path: np.ndarray, **tip_limits
+    ) -> TimedTrajectory:
         """time_parameterize with the node's velocity / acceleration limits and period."""
         robot = self.robot
-        return time_parameterize(space, path, robot.velocity_limit * self.settings.velocity_scale,
-                                 np.full(robot.nq, self.settings.acceleration_limit),
-                                 self.settings.trajectory_period, **tip_limits)
+        return time_parameterize(
+            space,
+            path,
+            robot.velocity_limit * self.settings.velocity_scale,
+            np.full(robot.nq, self.settings.acceleration_limit),
+            self.settings.trajectory_period,
+            **tip_limits,
+        )
 
-    def _goal(self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray) -> np.ndarray:
+    def _goal(
+        self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray
+    ) -> np.ndarray:
         goal = self.validator.goal(request.goal)
         if goal is not None:
             report = checker.check(goal)
@@ -213,11 +316,21 @@ class RcmPlanner:
         constraint, robot = checker.constraint, self.robot
         if self.checks.safety_radius and constraint.safety_radius > 0.0:
             reach = float(np.linalg.norm(tip - constraint.point))
-            if constraint.safety_radius < reach < robot.tool_length:   # beyond the needle: solve_tip_ik says so
-                raise PlanError(ErrorCode.INVALID_GOAL,
-                                f"goal_tip {np.round(tip, 4).tolist()} m is outside the safety sphere: "
-                                f"{reach:.3f} m from the port (rcm.safety_radius {constraint.safety_radius:g} m)")
-        result = solve_tip_ik(checker, tip, [start], np.random.default_rng(request.seed if request.seed else None))
+            if (
+                constraint.safety_radius < reach < robot.tool_length
+            ):  # beyond the needle: solve_tip_ik says so
+                raise PlanError(
+                    ErrorCode.INVALID_GOAL,
+                    f"goal_tip {np.round(tip, 4).tolist()} m is outside the safety "
+                    "sphere: "
+                    f"{reach:.3f} m from the port (rcm.safety_radius "
+                    f"{constraint.safety_radius:g} m)",
+                )
+        result = solve_tip_ik(
+            checker, tip, [start], np.random.default_rng(request.seed if request.seed else None)
+        )
         if result.q is None:
-            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip {np.round(tip, 4).tolist()} m: {result.reason}")
+            raise PlanError(
+                ErrorCode.INVALID_GOAL, f"goal_tip {np.round(tip, 4).tolist()} m: {result.reason}"
+            )
         return result.q

@@ -1,9 +1,10 @@
 """Projection onto the RCM manifold {q : the tool axis passes through the port point}.
 
 The residual is codimension 2: the port point's coordinates along the flange x and y axes, measured
-from the tool base (the tool lies on the flange z axis). Its zero set is the manifold that constrained
-planners (Berenson's CBiRRT, OMPL's ProjectedStateSpace) sample and step on.
+from the tool base (the tool lies on the flange z axis). Its zero set is the manifold that
+constrained planners (Berenson's CBiRRT, OMPL's ProjectedStateSpace) sample and step on.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,7 +21,9 @@ def rcm_residual(robot_data: RobotData, q: np.ndarray, point: np.ndarray) -> np.
     return pose.rotation[:, :2].T @ (point - pose.translation)
 
 
-def rcm_residual_jacobian(robot_data: RobotData, q: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def rcm_residual_jacobian(
+    robot_data: RobotData, q: np.ndarray, point: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Residual (2,) and its Jacobian (2, 7). Leaves robot_data updated at q, with Jacobians."""
     robot_data.update(q, jacobians=True)
     pose = robot_data.flange_pose()
@@ -36,14 +39,21 @@ def rcm_residual_jacobian(robot_data: RobotData, q: np.ndarray, point: np.ndarra
 @dataclass(frozen=True)
 class ProjectionResult:
     q: np.ndarray
-    residual: float      # [m] norm of the final residual
+    residual: float  # [m] norm of the final residual
     iterations: int
     converged: bool
 
 
-def project_to_rcm(robot_data: RobotData, q: np.ndarray, point: np.ndarray, *, tolerance: float = 1e-9,
-                   max_iterations: int = 30, damping: float = 1e-6,
-                   max_step: float = 0.5) -> ProjectionResult:
+def project_to_rcm(
+    robot_data: RobotData,
+    q: np.ndarray,
+    point: np.ndarray,
+    *,
+    tolerance: float = 1e-9,
+    max_iterations: int = 30,
+    damping: float = 1e-6,
+    max_step: float = 0.5,
+) -> ProjectionResult:
     """Damped minimum-norm Gauss-Newton from q onto the RCM manifold, inside the joint limits.
 
     Minimum norm keeps the result near q (the closest manifold point to first order). A step is

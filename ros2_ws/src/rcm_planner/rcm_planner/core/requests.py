@@ -1,6 +1,7 @@
-"""The one request validator: the fields that PlanPath and PlanInsertion share, checked once, zero /
-empty turned into the node's defaults, every failure a PlanError with its ErrorCode and a message
+"""The one request validator: the fields that PlanPath and PlanInsertion share, checked once, zero
+/ empty turned into the node's defaults, every failure a PlanError with its ErrorCode and a message
 naming the field and the value."""
+
 from __future__ import annotations
 
 import math
@@ -9,11 +10,12 @@ from enum import IntEnum
 import numpy as np
 
 from .robot import RobotModel
-from .search import PLANNER_CLASSES, PLANNER_NAMES
+from .settings import PLANNER_NAMES
 
 
 class ErrorCode(IntEnum):
     """Same numbers as the response constants of rcm_msgs/srv/PlanPath and PlanInsertion."""
+
     SUCCESS = 0
     INVALID_REQUEST = 1
     INVALID_START = 2
@@ -22,7 +24,7 @@ class ErrorCode(IntEnum):
     NO_SOLUTION = 5
     NO_JOINT_STATE = 6
     EXECUTION_FAILED = 7
-    PORT_UNREACHABLE = 8   # PlanInsertion only
+    PORT_UNREACHABLE = 8  # PlanInsertion only
 
 
 class PlanError(Exception):
@@ -33,23 +35,27 @@ class PlanError(Exception):
 
 # Requests beyond these are mistakes, not wishes.
 MAX_ITERATIONS = 1_000_000
-MAX_STEP = 1.0            # rad
+MAX_STEP = 1.0  # rad
 MAX_GOAL_TOLERANCE = 1.0  # rad
-MAX_TIME_LIMIT = 600.0    # s
-BASE_AXIS_CLEARANCE = 0.15  # m: a port this close to the base axis below the shoulder is inside the robot
+MAX_TIME_LIMIT = 600.0  # s
+BASE_AXIS_CLEARANCE = (
+    0.15  # m: a port this close to the base axis below the shoulder is inside the robot
+)
 
 
 def limit_violation(robot: RobotModel, q: np.ndarray) -> str:
     for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper):
         if not low <= value <= high:
-            return (f"{name} = {value:.4f} rad ({math.degrees(value):.1f} deg) is outside "
-                    f"[{low:.4f}, {high:.4f}] rad")
+            return (
+                f"{name} = {value:.4f} rad ({math.degrees(value):.1f} deg) is outside "
+                f"[{low:.4f}, {high:.4f}] rad"
+            )
     return ""
 
 
 def port_in_base(robot: RobotModel, point: np.ndarray) -> str:
-    """Why an RCM port point lies inside the robot's base (the link-0 capsule, or the column the first
-    joint sweeps below the shoulder), or "" when it does not."""
+    """Why an RCM port point lies inside the robot's base (the link-0 capsule, or the column the
+    first joint sweeps below the shoulder), or "" when it does not."""
     for capsule in robot.capsules:
         if capsule.joint != 0:
             continue
@@ -57,13 +63,22 @@ def port_in_base(robot: RobotModel, point: np.ndarray) -> str:
         along = float(np.clip((point - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
         distance = float(np.linalg.norm(point - (a + along * (b - a))))
         if distance < capsule.radius:
-            return (f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base ({capsule.name} "
-                    f"capsule: {distance:.3f} m from its axis, radius {capsule.radius:.3f} m)")
-    shoulder = float((robot.model.jointPlacements[1] * robot.model.jointPlacements[2]).translation[2])
+            return (
+                f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base "
+                f"({capsule.name} "
+                f"capsule: {distance:.3f} m from its axis, radius {capsule.radius:.3f} m)"
+            )
+    shoulder = float(
+        (robot.model.jointPlacements[1] * robot.model.jointPlacements[2]).translation[2]
+    )
     radial = float(math.hypot(point[0], point[1]))
     if point[2] < shoulder and radial < BASE_AXIS_CLEARANCE:
-        return (f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base: {radial:.3f} m from "
-                f"the base axis (minimum {BASE_AXIS_CLEARANCE:g} m below the shoulder at z = {shoulder:.3f} m)")
+        return (
+            f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base: "
+            f"{radial:.3f} m from "
+            f"the base axis (minimum {BASE_AXIS_CLEARANCE:g} m below the shoulder at z = "
+            f"{shoulder:.3f} m)"
+        )
     return ""
 
 
@@ -77,14 +92,19 @@ class RequestValidator:
     @staticmethod
     def planner(name: str, default: str) -> str:
         name = name or default
-        if name not in PLANNER_CLASSES:
-            raise PlanError(ErrorCode.UNKNOWN_PLANNER, f"unknown planner {name!r}; known: {', '.join(PLANNER_NAMES)}")
+        if name not in PLANNER_NAMES:
+            raise PlanError(
+                ErrorCode.UNKNOWN_PLANNER,
+                f"unknown planner {name!r}; known: {', '.join(PLANNER_NAMES)}",
+            )
         return name
 
     def configuration(self, values, name: str, code: ErrorCode) -> np.ndarray:
         q = np.asarray(values, dtype=float).reshape(-1)
         if q.size != self.robot.nq:
-            raise PlanError(code, f"{name} must have {self.robot.nq} joint angles (rad), got {q.size}")
+            raise PlanError(
+                code, f"{name} must have {self.robot.nq} joint angles (rad), got {q.size}"
+            )
         if not np.all(np.isfinite(q)):
             raise PlanError(code, f"{name} must be finite, got {q.tolist()}")
         if self.joint_limits and (violation := limit_violation(self.robot, q)):
@@ -108,7 +128,10 @@ class RequestValidator:
             return None
         tip = np.asarray(values, dtype=float).reshape(-1)
         if tip.shape != (3,) or not np.all(np.isfinite(tip)):
-            raise PlanError(ErrorCode.INVALID_GOAL, f"goal_tip must be 3 finite coordinates (m), got {tip.tolist()}")
+            raise PlanError(
+                ErrorCode.INVALID_GOAL,
+                f"goal_tip must be 3 finite coordinates (m), got {tip.tolist()}",
+            )
         return tip
 
     @staticmethod
@@ -118,7 +141,10 @@ class RequestValidator:
         if value == 0.0:
             return default
         if not math.isfinite(value) or value < 0.0 or value > high:
-            raise PlanError(ErrorCode.INVALID_REQUEST, f"{name} must be in (0, {high:g}] (0 = default), got {value}")
+            raise PlanError(
+                ErrorCode.INVALID_REQUEST,
+                f"{name} must be in (0, {high:g}] (0 = default), got {value}",
+            )
         return value
 
     def time_limit(self, value: float, default: float) -> float:
@@ -126,10 +152,12 @@ class RequestValidator:
 
     @staticmethod
     def max_iterations(value: int, default: int) -> tuple[int, bool]:
-        """(iterations, given): a given count is a hard limit; the default one is not (the search goes
-        on to its first solution, within the time limit)."""
+        """(iterations, given): a given count is a hard limit; the default one is not (the search
+        goes on to its first solution, within the time limit)."""
         value = int(value)
         if value < 0 or value > MAX_ITERATIONS:
-            raise PlanError(ErrorCode.INVALID_REQUEST, f"max_iterations must be in [0, {MAX_ITERATIONS}] "
-                                                       f"(0 = default), got {value}")
+            raise PlanError(
+                ErrorCode.INVALID_REQUEST,
+                f"max_iterations must be in [0, {MAX_ITERATIONS}] (0 = default), got {value}",
+            )
         return (value, True) if value else (default, False)

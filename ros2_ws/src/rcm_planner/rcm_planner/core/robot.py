@@ -3,6 +3,7 @@
 Follows Pinocchio's split: `RobotModel` never changes after loading and may be shared by threads;
 each thread evaluates configurations in its own `RobotData`.
 """
+
 from __future__ import annotations
 
 import os
@@ -13,7 +14,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from iiwa_needle_description import JOINT_NAMES, urdf_path as default_urdf_path
+from iiwa_needle_description import JOINT_NAMES
+from iiwa_needle_description import urdf_path as default_urdf_path
 
 FLANGE_FRAME = "iiwa_link_ee"  # the tool base
 TIP_FRAME = "needle_tip"
@@ -24,8 +26,9 @@ TOOL_LINK = "needle"
 class CapsuleGeometry:
     """A collision capsule of the robot: its axis is the z axis of `placement` (in the frame of its
     parent joint), cap centres at +-half_length."""
+
     name: str
-    joint: int        # Pinocchio joint index (0 = fixed to the world)
+    joint: int  # Pinocchio joint index (0 = fixed to the world)
     placement: pin.SE3
     half_length: float
     radius: float
@@ -42,7 +45,11 @@ class CapsuleGeometry:
 
 def _revolute_axis(joint_model) -> np.ndarray:
     kind = joint_model.shortname()
-    axes = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+    axes = {
+        "JointModelRX": (1.0, 0.0, 0.0),
+        "JointModelRY": (0.0, 1.0, 0.0),
+        "JointModelRZ": (0.0, 0.0, 1.0),
+    }
     if kind in axes:
         return np.array(axes[kind])
     if kind == "JointModelRevoluteUnaligned":
@@ -68,11 +75,16 @@ class RobotModel:
         self.effort_limit = self.model.effortLimit.copy()
         self.flange_frame = self.model.getFrameId(FLANGE_FRAME)
         self.tip_frame = self.model.getFrameId(TIP_FRAME)
-        flange_to_tip = self.model.frames[self.tip_frame].placement.translation - \
-            self.model.frames[self.flange_frame].placement.translation
+        flange_to_tip = (
+            self.model.frames[self.tip_frame].placement.translation
+            - self.model.frames[self.flange_frame].placement.translation
+        )
         self.tool_length = float(np.linalg.norm(flange_to_tip))
         flange_z = self.model.frames[self.flange_frame].placement.rotation[:, 2]
-        if self.tool_length == 0.0 or abs(flange_to_tip @ flange_z / self.tool_length - 1.0) > 1e-9:
+        if (
+            self.tool_length == 0.0
+            or abs(flange_to_tip @ flange_z / self.tool_length - 1.0) > 1e-9
+        ):
             raise ValueError(f"{urdf}: the tool must run along the +z axis of {FLANGE_FRAME}")
         self.axes = [_revolute_axis(self.model.joints[j]) for j in range(1, self.model.njoints)]
         self.capsules = self._load_capsules(urdf)
@@ -84,40 +96,54 @@ class RobotModel:
         tool = [c for c in self.capsules if c.is_tool and c.joint == self.tool_joint]
         if not tool:
             raise ValueError(f"{urdf}: no collision geometry on the tool ({TOOL_LINK}*)")
-        self.shaft = min(tool, key=lambda c: min(np.linalg.norm(end - self._tool_tip_local) for end in c.ends))
+        self.shaft = min(
+            tool, key=lambda c: min(np.linalg.norm(end - self._tool_tip_local) for end in c.ends)
+        )
 
     def _load_capsules(self, urdf: str) -> list[CapsuleGeometry]:
-        # URDF has no capsule element: the description's cylinders are capsules whose cap centres are
-        # the end faces (see the comment in the URDF).
+        # URDF has no capsule element: the description's cylinders are capsules whose cap centres
+        # are the end faces (see the comment in the URDF).
         geom = pin.buildGeomFromUrdf(self.model, urdf, pin.GeometryType.COLLISION)
         capsules = []
         for obj in geom.geometryObjects:
             if not isinstance(obj.geometry, coal.Cylinder):
-                raise ValueError(f"{urdf}: collision {obj.name} must be a cylinder (read as a capsule)")
-            capsules.append(CapsuleGeometry(obj.name, int(obj.parentJoint), pin.SE3(obj.placement),
-                                            float(obj.geometry.halfLength), float(obj.geometry.radius)))
+                raise ValueError(
+                    f"{urdf}: collision {obj.name} must be a cylinder (read as a capsule)"
+                )
+            capsules.append(
+                CapsuleGeometry(
+                    obj.name,
+                    int(obj.parentJoint),
+                    pin.SE3(obj.placement),
+                    float(obj.geometry.halfLength),
+                    float(obj.geometry.radius),
+                )
+            )
         return capsules
 
-    def create_data(self) -> "RobotData":
+    def create_data(self) -> RobotData:
         return RobotData(self)
 
     def reach_from_axis(self, joint: int, point_joint: int, point_local: np.ndarray) -> float:
         """Upper bound, over all configurations, of the distance of a point fixed to joint
         `point_joint` (coordinates `point_local` in its frame) from the axis of joint `joint`.
 
-        Rotating joint `joint` by dq moves the point by at most this times |dq|; joints after the point's
-        joint do not move it (bound 0). Used to derive the edge-check resolution.
+        Rotating joint `joint` by dq moves the point by at most this times |dq|; joints after the
+        point's joint do not move it (bound 0). Used to derive the edge-check resolution.
         """
         if joint > point_joint or joint == 0:
             return 0.0
         axis = self.axes[joint - 1]
         placements = self.model.jointPlacements
-        # First rigid vector seen from joint `joint`: to the next joint origin, or to the point itself.
+        # First rigid vector seen from joint `joint`: to the next joint origin, or to the point
+        # itself.
         first = point_local if joint == point_joint else placements[joint + 1].translation
         bound = float(np.linalg.norm(first - axis * (first @ axis)))
         if joint < point_joint:
-            bound += sum(float(np.linalg.norm(placements[k].translation))
-                         for k in range(joint + 2, point_joint + 1))
+            bound += sum(
+                float(np.linalg.norm(placements[k].translation))
+                for k in range(joint + 2, point_joint + 1)
+            )
             bound += float(np.linalg.norm(point_local))
         return bound
 
@@ -130,16 +156,19 @@ class RobotModel:
         return weights
 
     def tool_motion_weights(self, which: str = "segment") -> np.ndarray:
-        points = {"segment": (self._tool_base_local, self._tool_tip_local),
-                  "base": (self._tool_base_local,), "tip": (self._tool_tip_local,)}[which]
+        points = {
+            "segment": (self._tool_base_local, self._tool_tip_local),
+            "base": (self._tool_base_local,),
+            "tip": (self._tool_tip_local,),
+        }[which]
         return self.motion_weights(self.tool_joint, points)
 
     def tool_rotation_weights(self) -> np.ndarray:
-        """Per-joint bounds on the turning of the tool axis: it turns by at most weights @ |dq| [rad].
-        Joints before the tool's joint count 1; the tool's own joint counts 0 when the straight tool
-        lies on its axis (joint 7 spins the needle about itself)."""
+        """Per-joint bounds on the turning of the tool axis: it turns by at most weights @ |dq|
+        [rad]. Joints before the tool's joint count 1; the tool's own joint counts 0 when the
+        straight tool lies on its axis (joint 7 spins the needle about itself)."""
         weights = np.ones(self.nq)
-        weights[self.tool_joint:] = 0.0
+        weights[self.tool_joint :] = 0.0
         tool_axis = self._tool_tip_local - self._tool_base_local
         tool_axis /= np.linalg.norm(tool_axis)
         own_axis = self.axes[self.tool_joint - 1]
@@ -161,7 +190,7 @@ class RobotData:
         """Forward kinematics at q (and the joint Jacobians, for flange_jacobian)."""
         model = self.robot.model
         if jacobians:
-            pin.computeJointJacobians(model, self.data, q)   # includes forward kinematics
+            pin.computeJointJacobians(model, self.data, q)  # includes forward kinematics
         else:
             pin.forwardKinematics(model, self.data, q)
         pin.updateFramePlacement(model, self.data, self.robot.flange_frame)
@@ -181,5 +210,9 @@ class RobotData:
     def flange_jacobian(self) -> np.ndarray:
         """6x7 Jacobian of the flange, LOCAL_WORLD_ALIGNED (linear velocity of the flange origin,
         angular velocity in base axes). Needs update(q, jacobians=True) first."""
-        return pin.getFrameJacobian(self.robot.model, self.data, self.robot.flange_frame,
-                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return pin.getFrameJacobian(
+            self.robot.model,
+            self.data,
+            self.robot.flange_frame,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )

@@ -5,12 +5,14 @@ manifold), the validity checker (checks.py), the task (start, goal, limits) and 
 with its typed settings (defaults: config/planner_node.yaml) and a SearchStatus:
 
   rrt, rrt_star, informed_rrt_star   the seed report's algorithms and parameters, with the seed
-                                     code's faults fixed (every new node and its whole edge checked,
-                                     rewiring around the new node, goal leaf checked, every edge
-                                     counted); rejecting by default, projecting on request
+                                     code's faults fixed (every new node and its whole edge
+                                     checked, rewiring around the new node, goal leaf checked,
+                                     every edge counted); rejecting by default, projecting on
+                                     request
   rrt_connect                        bidirectional, extends by projected steps on the manifold
                                      (Berenson's CBiRRT)
 """
+
 from __future__ import annotations
 
 import itertools
@@ -21,7 +23,9 @@ from enum import Enum
 
 import numpy as np
 
+from .settings import PLANNER_NAMES
 from .space import ConstrainedSpace
+from .tree import Tree
 
 
 class SearchStatus(Enum):
@@ -31,47 +35,26 @@ class SearchStatus(Enum):
 
 
 @dataclass(frozen=True)
-class ConnectSettings:
-    """rrt_connect: iterations, the projected step [rad], whether nodes lie on the manifold."""
-    max_iterations: int
-    max_step: float
-    projection: bool
-
-
-@dataclass(frozen=True)
-class SeedSettings(ConnectSettings):
-    """The seed's RRT: goal bias, and a step of extend_fraction of the distance, capped at max_step."""
-    goal_bias: float
-    extend_fraction: float
-
-
-@dataclass(frozen=True)
-class SeedStarSettings(SeedSettings):
-    """The seed's RRT*: choose-parent and rewiring within neighbourhood_radius [rad]."""
-    neighbourhood_radius: float
-
-
-@dataclass(frozen=True)
 class PlanningTask:
     start: np.ndarray
     goal: np.ndarray
-    goal_tolerance: float           # rad, joint-space L2
+    goal_tolerance: float  # rad, joint-space L2
     max_iterations: int
-    time_limit: float               # s
-    step: float                     # rad
-    seed: int = 0                   # 0 = nondeterministic
+    time_limit: float  # s
+    step: float  # rad
+    seed: int = 0  # 0 = nondeterministic
     # Past max_iterations without a path: go on until the first solution or the time limit.
     until_solved: bool = False
 
 
 @dataclass
 class SearchResult:
-    path: np.ndarray | None          # (n, 7) from start to the last configuration, or None
+    path: np.ndarray | None  # (n, 7) from start to the last configuration, or None
     iterations: int
     nodes: int
-    best_distance: float             # rad, closest any tree node came to the goal (to the other tree)
+    best_distance: float  # rad, closest any tree node came to the goal (to the other tree)
     status: SearchStatus
-    time_to_first_solution: float = math.nan   # s
+    time_to_first_solution: float = math.nan  # s
     first_solution_iteration: int = 0
 
     @property
@@ -79,63 +62,10 @@ class SearchResult:
         return self.path is not None
 
 
-class Tree:
-    """A search tree in joint space, stored in growing arrays for vectorised nearest-neighbour queries."""
-
-    def __init__(self, root: np.ndarray, capacity: int = 1024):
-        self.q = np.empty((capacity, root.size))
-        self.parent = np.empty(capacity, dtype=np.int64)
-        self.cost = np.empty(capacity)
-        self.children: list[set[int]] = []
-        self.size = 0
-        self.add(root, -1, 0.0)
-
-    def add(self, q: np.ndarray, parent: int, cost: float) -> int:
-        if self.size == len(self.q):
-            grow = len(self.q)
-            self.q = np.vstack([self.q, np.empty_like(self.q[:grow])])
-            self.parent = np.concatenate([self.parent, np.empty(grow, dtype=np.int64)])
-            self.cost = np.concatenate([self.cost, np.empty(grow)])
-        index = self.size
-        self.q[index], self.parent[index], self.cost[index] = q, parent, cost
-        self.children.append(set())
-        if parent >= 0:
-            self.children[parent].add(index)
-        self.size += 1
-        return index
-
-    def distances(self, q: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(self.q[:self.size] - q, axis=1)
-
-    def nearest(self, q: np.ndarray) -> int:
-        return int(np.argmin(self.distances(q)))
-
-    def near(self, q: np.ndarray, radius: float) -> np.ndarray:
-        return np.flatnonzero(self.distances(q) <= radius)
-
-    def reparent(self, index: int, parent: int, cost: float) -> None:
-        self.children[self.parent[index]].discard(index)
-        self.parent[index] = parent
-        self.children[parent].add(index)
-        shift = cost - self.cost[index]
-        stack = [index]
-        while stack:   # the whole subtree's cost-to-come moves by the same amount
-            node = stack.pop()
-            self.cost[node] += shift
-            stack.extend(self.children[node])
-
-    def path_to(self, index: int) -> np.ndarray:
-        indices = []
-        while index >= 0:
-            indices.append(index)
-            index = int(self.parent[index])
-        return self.q[indices[::-1]].copy()
-
-
 class Planner:
     """Common loop bookkeeping: random generator, iteration and time limits."""
+
     name = ""
-    Settings = ConnectSettings
 
     def __init__(self, space: ConstrainedSpace, task: PlanningTask, settings):
         self.space = space
@@ -170,23 +100,29 @@ class Planner:
 
 
 class SeedRRT(Planner):
-    """The seed's RRT: goal-biased uniform samples, a fractional step capped at max_step, stop at the
-    first node within goal_tolerance of the goal."""
+    """The seed's RRT: goal-biased uniform samples, a fractional step capped at max_step, stop at
+    the first node within goal_tolerance of the goal."""
+
     name = "rrt"
-    Settings = SeedSettings
 
     def _sample(self) -> np.ndarray:
-        return self.task.goal.copy() if self.rng.random() < self.settings.goal_bias else \
-            self.space.sample_uniform(self.rng)
+        return (
+            self.task.goal.copy()
+            if self.rng.random() < self.settings.goal_bias
+            else self.space.sample_uniform(self.rng)
+        )
 
     def _extend(self, tree: Tree, q_rand: np.ndarray) -> tuple[int, np.ndarray] | None:
-        """Nearest node and the new configuration towards q_rand, its edge checked; None if invalid."""
+        """Nearest node and the new configuration towards q_rand, its edge checked; None if
+        invalid."""
         near = tree.nearest(q_rand)
         q_near = tree.q[near]
         distance = float(np.linalg.norm(q_rand - q_near))
         if distance == 0.0:
             return None
-        q_new = self.space.steer(q_near, q_rand, min(self.settings.extend_fraction * distance, self.step))
+        q_new = self.space.steer(
+            q_near, q_rand, min(self.settings.extend_fraction * distance, self.step)
+        )
         if q_new is None or not self._edge_ok(q_near, q_new):
             return None
         return near, q_new
@@ -204,20 +140,29 @@ class SeedRRT(Planner):
             if extension is None:
                 continue
             near, q_new = extension
-            index = tree.add(q_new, near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near])))
+            index = tree.add(
+                q_new, near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near]))
+            )
             distance = float(np.linalg.norm(q_new - task.goal))
             best = min(best, distance)
             if distance <= task.goal_tolerance:
-                return SearchResult(tree.path_to(index), iteration, tree.size, distance, SearchStatus.SOLVED,
-                                    self._elapsed(), iteration)
+                return SearchResult(
+                    tree.path_to(index),
+                    iteration,
+                    tree.size,
+                    distance,
+                    SearchStatus.SOLVED,
+                    self._elapsed(),
+                    iteration,
+                )
 
 
 class SeedRRTStar(SeedRRT):
     """The seed's RRT*: runs max_iterations (and on to the first solution, until_solved);
     choose-parent and rewiring within the neighbourhood radius of the new node; returns the
     cheapest path into the goal region."""
+
     name = "rrt_star"
-    Settings = SeedStarSettings
 
     def _goal_node(self, tree: Tree) -> int | None:
         distances = tree.distances(self.task.goal)
@@ -234,9 +179,11 @@ class SeedRRTStar(SeedRRT):
         parent, cost = near, tree.cost[near] + float(np.linalg.norm(q_new - tree.q[near]))
         neighbours = tree.near(q_new, self.settings.neighbourhood_radius)
         for candidate in neighbours:
-            if self._out_of_time():   # a dense neighbourhood costs many edge checks: keep the limit
+            if self._out_of_time():  # a dense neighbourhood costs many edge checks: keep the limit
                 break
-            candidate_cost = tree.cost[candidate] + float(np.linalg.norm(q_new - tree.q[candidate]))
+            candidate_cost = tree.cost[candidate] + float(
+                np.linalg.norm(q_new - tree.q[candidate])
+            )
             if candidate_cost < cost and self._edge_ok(tree.q[candidate], q_new):
                 parent, cost = int(candidate), candidate_cost
         index = tree.add(q_new, parent, cost)
@@ -259,7 +206,9 @@ class SeedRRTStar(SeedRRT):
                 status = SearchStatus.TIME_LIMIT
                 break
             iteration += 1
-            q_rand = self._sample() if goal_node is None else self._informed_sample(tree, goal_node)
+            q_rand = (
+                self._sample() if goal_node is None else self._informed_sample(tree, goal_node)
+            )
             extension = self._extend(tree, q_rand)
             if extension is None:
                 continue
@@ -272,14 +221,22 @@ class SeedRRTStar(SeedRRT):
         goal_node = self._goal_node(tree)
         if goal_node is None:
             return SearchResult(None, iteration, tree.size, best, status)
-        return SearchResult(tree.path_to(goal_node), iteration, tree.size,
-                            float(np.linalg.norm(tree.q[goal_node] - task.goal)), SearchStatus.SOLVED,
-                            first_time, first_iteration)
+        return SearchResult(
+            tree.path_to(goal_node),
+            iteration,
+            tree.size,
+            float(np.linalg.norm(tree.q[goal_node] - task.goal)),
+            SearchStatus.SOLVED,
+            first_time,
+            first_iteration,
+        )
 
 
 class SeedInformedRRTStar(SeedRRTStar):
-    """RRT* that, once a solution of cost c exists, samples the prolate hyperspheroid with foci at the
-    start and the goal and transverse diameter c (Gammell et al.), where a shorter path must lie."""
+    """RRT* that, once a solution of cost c exists, samples the prolate hyperspheroid with foci at
+    the start and the goal and transverse diameter c (Gammell et al.), where a shorter path must
+    lie."""
+
     name = "informed_rrt_star"
 
     def __init__(self, space, task, settings):
@@ -295,15 +252,17 @@ class SeedInformedRRTStar(SeedRRTStar):
         self._rotation = u @ np.diag(middle) @ vt
 
     def _informed_sample(self, tree: Tree, goal_node: int) -> np.ndarray:
-        if self.rng.random() < self.settings.goal_bias:   # the goal bias stays on, as in the uniform phase
+        if (
+            self.rng.random() < self.settings.goal_bias
+        ):  # the goal bias stays on, as in the uniform phase
             return self.task.goal.copy()
         c_best = tree.cost[goal_node] + float(np.linalg.norm(tree.q[goal_node] - self.task.goal))
         if c_best <= self._c_min:
             return self.task.goal.copy()
         dims = self.task.start.size
-        radii = np.full(dims, math.sqrt(c_best ** 2 - self._c_min ** 2) / 2)
+        radii = np.full(dims, math.sqrt(c_best**2 - self._c_min**2) / 2)
         radii[0] = c_best / 2
-        for _ in range(100):   # reject the rare samples outside the joint box
+        for _ in range(100):  # reject the rare samples outside the joint box
             ball = self.rng.normal(size=dims)
             ball *= self.rng.random() ** (1.0 / dims) / np.linalg.norm(ball)
             q = self._rotation @ (radii * ball) + self._centre
@@ -313,8 +272,9 @@ class SeedInformedRRTStar(SeedRRTStar):
 
 
 class RRTConnect(Planner):
-    """Bidirectional RRT whose trees grow by projected steps on the RCM manifold (CBiRRT): every node
-    lies on the manifold, every edge is checked densely."""
+    """Bidirectional RRT whose trees grow by projected steps on the RCM manifold (CBiRRT): every
+    node lies on the manifold, every edge is checked densely."""
+
     name = "rrt_connect"
 
     def _connect(self, tree: Tree, target: np.ndarray) -> tuple[int, bool]:
@@ -322,7 +282,9 @@ class RRTConnect(Planner):
         stops making progress, or an edge fails. Returns (last node, arrived)."""
         index = tree.nearest(target)
         for q_new in self.space.walk(tree.q[index], target, self.step):
-            index = tree.add(q_new, index, tree.cost[index] + float(np.linalg.norm(q_new - tree.q[index])))
+            index = tree.add(
+                q_new, index, tree.cost[index] + float(np.linalg.norm(q_new - tree.q[index]))
+            )
         return index, bool(np.linalg.norm(tree.q[index] - target) <= 1e-9)
 
     def _solve(self) -> SearchResult:
@@ -331,27 +293,53 @@ class RRTConnect(Planner):
         # Try the direct connection first: on a smooth manifold it often succeeds.
         index, arrived = self._connect(start_tree, task.goal)
         if arrived:
-            return SearchResult(start_tree.path_to(index), 0, start_tree.size + goal_tree.size, 0.0,
-                                SearchStatus.SOLVED, self._elapsed(), 0)
-        trees, best, iteration = [start_tree, goal_tree], float(np.linalg.norm(task.start - task.goal)), 0
+            return SearchResult(
+                start_tree.path_to(index),
+                0,
+                start_tree.size + goal_tree.size,
+                0.0,
+                SearchStatus.SOLVED,
+                self._elapsed(),
+                0,
+            )
+        trees, best, iteration = (
+            [start_tree, goal_tree],
+            float(np.linalg.norm(task.start - task.goal)),
+            0,
+        )
         while self._go_on(iteration + 1, False):
             if self._out_of_time():
-                return SearchResult(None, iteration, start_tree.size + goal_tree.size, best,
-                                    SearchStatus.TIME_LIMIT)
+                return SearchResult(
+                    None,
+                    iteration,
+                    start_tree.size + goal_tree.size,
+                    best,
+                    SearchStatus.TIME_LIMIT,
+                )
             iteration += 1
             joined = self._grow(trees[0], trees[1], trees[0] is start_tree)
             if joined is not None:
                 distance, path = joined
                 best = min(best, distance)
                 if path is not None:
-                    return SearchResult(path, iteration, start_tree.size + goal_tree.size, 0.0,
-                                        SearchStatus.SOLVED, self._elapsed(), iteration)
+                    return SearchResult(
+                        path,
+                        iteration,
+                        start_tree.size + goal_tree.size,
+                        0.0,
+                        SearchStatus.SOLVED,
+                        self._elapsed(),
+                        iteration,
+                    )
             trees.reverse()
-        return SearchResult(None, iteration, start_tree.size + goal_tree.size, best, SearchStatus.ITERATIONS)
+        return SearchResult(
+            None, iteration, start_tree.size + goal_tree.size, best, SearchStatus.ITERATIONS
+        )
 
     def _grow(self, grow: Tree, other: Tree, grow_is_start: bool):
-        """One iteration: grow towards a (projected) sample, then join the other tree to the new end.
-        None if the tree did not grow; else (gap left, the path start -> goal if they joined)."""
+        """One iteration: grow towards a (projected) sample, then join the other tree to the new
+        end. None if the tree did not grow; else (gap left, the path start -> goal if they
+        joined)."""
         q_rand = self.space.sample_uniform(self.rng)
         if self.space.projection:
             q_rand = self.space.project(q_rand)
@@ -365,33 +353,18 @@ class RRTConnect(Planner):
         gap = float(np.linalg.norm(other.q[other_index] - grow.q[index]))
         if not arrived:
             return gap, None
-        start_part, goal_part = ((grow, index), (other, other_index)) if grow_is_start else \
-            ((other, other_index), (grow, index))
-        return gap, np.vstack([start_part[0].path_to(start_part[1]), goal_part[0].path_to(goal_part[1])[::-1][1:]])
+        start_part, goal_part = (
+            ((grow, index), (other, other_index))
+            if grow_is_start
+            else ((other, other_index), (grow, index))
+        )
+        return gap, np.vstack(
+            [start_part[0].path_to(start_part[1]), goal_part[0].path_to(goal_part[1])[::-1][1:]]
+        )
 
 
-PLANNER_CLASSES = {cls.name: cls for cls in (SeedRRT, SeedRRTStar, SeedInformedRRTStar, RRTConnect)}
-PLANNER_NAMES = tuple(sorted(PLANNER_CLASSES))
-
-
-def parse_settings(name: str, values: dict):
-    """A planner's settings from config values (raises ValueError naming a missing or unknown key)."""
-    settings_type = PLANNER_CLASSES[name].Settings
-    fields = settings_type.__dataclass_fields__
-    unknown, missing = set(values) - set(fields), set(fields) - set(values)
-    if unknown or missing:
-        raise ValueError(f"planners.{name}: " + "; ".join(filter(None, [
-            unknown and f"unknown {sorted(unknown)} (known: {', '.join(fields)})",
-            missing and f"missing {sorted(missing)}"])))
-    settings = settings_type(**values)
-    for key in fields:
-        value, low = getattr(settings, key), 0.0 if key == "goal_bias" else None
-        if key == "projection":
-            if not isinstance(value, bool):
-                raise ValueError(f"planners.{name}.projection must be true or false, got {value!r}")
-        elif not (isinstance(value, (int, float)) and math.isfinite(value) and
-                  (value >= low if low is not None else value > 0)):
-            raise ValueError(f"planners.{name}.{key} must be a positive number, got {value!r}")
-    if hasattr(settings, "goal_bias") and not (settings.goal_bias < 1.0 and settings.extend_fraction <= 1.0):
-        raise ValueError(f"planners.{name}: goal_bias must be below 1 and extend_fraction at most 1")
-    return settings
+PLANNER_CLASSES = {
+    cls.name: cls for cls in (SeedRRT, SeedRRTStar, SeedInformedRRTStar, RRTConnect)
+}
+if set(PLANNER_CLASSES) != set(PLANNER_NAMES):
+    raise ImportError("every planner needs its settings type in settings.SETTINGS_TYPES")

@@ -1,8 +1,10 @@
 """The planner's settings: node-level values and every planner's parameters. Their defaults live in
 one place, config/planner_node.yaml (the ROS parameter file planner_node declares and the offline
 tools read); a missing, misspelt or malformed key is an error naming it."""
+
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -10,21 +12,99 @@ import yaml
 
 from .checks import CheckSettings
 from .constraint import check_known_fields
-from .search import PLANNER_CLASSES, PLANNER_NAMES, parse_settings
 
 
 def config_dir() -> Path:
     """rcm_planner's installed share/config directory (planner_node.yaml), or the source tree's."""
     try:
         from ament_index_python.packages import get_package_share_directory
+
         return Path(get_package_share_directory("rcm_planner")) / "config"
-    except (ImportError, LookupError, OSError):   # not installed: a source checkout
+    except (ImportError, LookupError, OSError):  # not installed: a source checkout
         return Path(__file__).resolve().parents[2] / "config"
+
+
+@dataclass(frozen=True)
+class ConnectSettings:
+    """rrt_connect: iterations, the projected step [rad], whether nodes lie on the manifold."""
+
+    max_iterations: int
+    max_step: float
+    projection: bool
+
+
+@dataclass(frozen=True)
+class SeedSettings(ConnectSettings):
+    """The seed's RRT: goal bias, and a step of extend_fraction of the distance, capped at
+    max_step."""
+
+    goal_bias: float
+    extend_fraction: float
+
+
+@dataclass(frozen=True)
+class SeedStarSettings(SeedSettings):
+    """The seed's RRT*: choose-parent and rewiring within neighbourhood_radius [rad]."""
+
+    neighbourhood_radius: float
+
+
+# Each planner's settings type; search.PLANNER_CLASSES holds the planners of these names.
+SETTINGS_TYPES = {
+    "rrt": SeedSettings,
+    "rrt_star": SeedStarSettings,
+    "informed_rrt_star": SeedStarSettings,
+    "rrt_connect": ConnectSettings,
+}
+PLANNER_NAMES = tuple(sorted(SETTINGS_TYPES))
+
+
+def parse_settings(name: str, values: dict):
+    """A planner's settings from config values (raises ValueError naming a missing or unknown
+    key)."""
+    settings_type = SETTINGS_TYPES[name]
+    fields = settings_type.__dataclass_fields__
+    unknown, missing = set(values) - set(fields), set(fields) - set(values)
+    if unknown or missing:
+        raise ValueError(
+            f"planners.{name}: "
+            + "; ".join(
+                filter(
+                    None,
+                    [
+                        unknown and f"unknown {sorted(unknown)} (known: {', '.join(fields)})",
+                        missing and f"missing {sorted(missing)}",
+                    ],
+                )
+            )
+        )
+    settings = settings_type(**values)
+    for key in fields:
+        value, low = getattr(settings, key), 0.0 if key == "goal_bias" else None
+        if key == "projection":
+            if not isinstance(value, bool):
+                raise ValueError(
+                    f"planners.{name}.projection must be true or false, got {value!r}"
+                )
+        elif not (
+            isinstance(value, (int, float))
+            and math.isfinite(value)
+            and (value >= low if low is not None else value > 0)
+        ):
+            raise ValueError(f"planners.{name}.{key} must be a positive number, got {value!r}")
+    if hasattr(settings, "goal_bias") and not (
+        settings.goal_bias < 1.0 and settings.extend_fraction <= 1.0
+    ):
+        raise ValueError(
+            f"planners.{name}: goal_bias must be below 1 and extend_fraction at most 1"
+        )
+    return settings
 
 
 @dataclass(frozen=True)
 class PlannerSettings:
     """planner_node's parameters (see config/planner_node.yaml for each one's meaning and unit)."""
+
     problem: str
     default_planner: str
     time_limit: float
@@ -39,11 +119,11 @@ class PlannerSettings:
     insertion_speed: float
     insertion_acceleration: float
     insertion_step: float
-    checks: dict        # CheckSettings fields overriding the problem's
-    planners: dict      # planner name -> its settings (search.ConnectSettings, SeedSettings, ...)
+    checks: dict  # CheckSettings fields overriding the problem's
+    planners: dict  # planner name -> its settings (search.ConnectSettings, SeedSettings, ...)
 
     @classmethod
-    def load(cls, path: str | Path | None = None) -> "PlannerSettings":
+    def load(cls, path: str | Path | None = None) -> PlannerSettings:
         path = Path(path) if path else config_dir() / "planner_node.yaml"
         try:
             values = yaml.safe_load(path.read_text())["planner_node"]["ros__parameters"]
@@ -52,8 +132,9 @@ class PlannerSettings:
         return cls.from_dict(values)
 
     @classmethod
-    def from_dict(cls, values: dict) -> "PlannerSettings":
-        """From nested values as in the YAML (planners.<name>.<key>); ValueError names what is wrong."""
+    def from_dict(cls, values: dict) -> PlannerSettings:
+        """From nested values as in the YAML (planners.<name>.<key>); ValueError names what is
+        wrong."""
         check_known_fields(cls, values, "planner settings")
         missing = set(cls.__dataclass_fields__) - set(values)
         if missing:
@@ -61,10 +142,16 @@ class PlannerSettings:
         check_known_fields(CheckSettings, values["checks"], "checks")
         planners = values["planners"]
         if set(planners) != set(PLANNER_NAMES):
-            raise ValueError(f"planner settings: planners must be exactly {', '.join(PLANNER_NAMES)}; got "
-                             f"{', '.join(sorted(planners))}")
-        if values["default_planner"] not in PLANNER_CLASSES:
-            raise ValueError(f"default_planner {values['default_planner']!r} is not one of {', '.join(PLANNER_NAMES)}")
+            raise ValueError(
+                "planner settings: planners must be exactly "
+                f"{', '.join(PLANNER_NAMES)}; got "
+                f"{', '.join(sorted(planners))}"
+            )
+        if values["default_planner"] not in SETTINGS_TYPES:
+            raise ValueError(
+                f"default_planner {values['default_planner']!r} is not one of "
+                f"{', '.join(PLANNER_NAMES)}"
+            )
         parsed = {name: parse_settings(name, dict(planners[name])) for name in PLANNER_NAMES}
         return cls(**{**values, "checks": dict(values["checks"]), "planners": parsed})
 

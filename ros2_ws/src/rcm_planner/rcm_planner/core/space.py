@@ -1,6 +1,8 @@
 """The space the planners search, as OMPL splits it: the iiwa's joint box and, when projecting, the
-RCM manifold inside it (Berenson's CBiRRT steps on it); every motion checked by the ValidityChecker.
+RCM manifold inside it (Berenson's CBiRRT steps on it); every motion checked by the
+ValidityChecker.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,12 +29,14 @@ class ConstrainedSpace:
         return rng.uniform(self.robot.lower, self.robot.upper)
 
     def project(self, q: np.ndarray) -> np.ndarray | None:
-        result = project_to_rcm(self.data, q, self.point, tolerance=self.projection_tolerance,
-                                max_iterations=12)
+        result = project_to_rcm(
+            self.data, q, self.point, tolerance=self.projection_tolerance, max_iterations=12
+        )
         return result.q if result.converged else None
 
     def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray | None:
-        """A step of at most `step` rad from q_from towards q_to, then onto the manifold if projecting."""
+        """A step of at most `step` rad from q_from towards q_to, then onto the manifold if
+        projecting."""
         delta = q_to - q_from
         distance = float(np.linalg.norm(delta))
         q = q_to.copy() if distance <= step else q_from + delta * (step / distance)

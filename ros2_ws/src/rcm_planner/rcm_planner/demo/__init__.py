@@ -4,10 +4,11 @@ planner and execute each plan on the MuJoCo iiwa (back to the start between runs
 needle out of the body and return home; record it all and report.
 
 Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
-and retraction runs), rcm_error.png (executed RCM error over time per planner), motion_<planner>.png,
-insertion.png and retraction.png (rendered strips of the executed motions with the patient), bag/
-(the MCAP recording) and nodes.log (every node's output).
+and retraction runs), rcm_error.png (executed RCM error over time per planner),
+motion_<planner>.png, insertion.png and retraction.png (rendered strips of the executed motions
+with the patient), bag/ (the MCAP recording) and nodes.log (every node's output).
 """
+
 from __future__ import annotations
 
 import os
@@ -25,14 +26,19 @@ OUT = Path("out/demo")
 
 
 def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) -> None:
-    """Bring the nodes up with the needle outside the patient, then insertion, the planners, retraction."""
+    """Bring the nodes up with the needle outside the patient, then insertion, the planners,
+    retraction."""
     problem = report.problem
     home = {"initial_positions": problem.home.tolist()}
-    for name, command in standard_nodes(real_time_factor=1.0, record=True, bag_dir=str(bag), sim_params=home):
+    for name, command in standard_nodes(
+        real_time_factor=1.0, record=True, bag_dir=str(bag), sim_params=home
+    ):
         bringup.start(name, command)
     session.wait_ready()
     # From outside the body through the port, then under the RCM to the seed's start.
-    report.runs.append(session.hybrid("insertion", start=session.states.latest(), goal=problem.start))
+    report.runs.append(
+        session.hybrid("insertion", start=session.states.latest(), goal=problem.start)
+    )
     print_hybrid(report.runs[-1])
     for planner in DEMO_PLANNERS:
         report.rows.append(session.run(planner))
@@ -44,7 +50,7 @@ def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) 
 
 def main(args) -> int:
     out = Path(args.out)
-    if (out / "bag").exists():   # the recorder never overwrites a bag: this run's replaces the last
+    if (out / "bag").exists():  # the recorder never overwrites a bag: this run's replaces the last
         shutil.rmtree(out / "bag")
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
@@ -68,7 +74,9 @@ def main(args) -> int:
 
 
 def add_command(subparsers) -> None:
-    demo = subparsers.add_parser("demo", help="the main job: plan, execute in MuJoCo, record, report")
+    demo = subparsers.add_parser(
+        "demo", help="the main job: plan, execute in MuJoCo, record, report"
+    )
     demo.add_argument("--out", default=str(OUT), help="output directory (default: %(default)s)")
     demo.add_argument("--verbose", action="store_true", help="show the nodes' output")
     demo.set_defaults(handler=main)

@@ -1,9 +1,9 @@
 """The demo's report: the runs' tables, results.json / insertion.json, the RCM error plot and the
 rendered strips, and the pass / fail rule that `rcm demo` exits with."""
+
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,33 +16,49 @@ HYBRID_RUNS = ("insertion", "retraction")
 
 
 def hybrid_table(runs: list[dict]) -> str:
-    lines = ["| run | phases (start [s]) | planning time [ms] | duration [s] | max planned RCM error while "
-             "inserted [mm] | max executed RCM error while inserted [mm] | body entered only through the port |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | phases (start [s]) | planning time [ms] | duration [s] | max planned RCM "
+        "error while "
+        "inserted [mm] | max executed RCM error while inserted [mm] | body entered only "
+        "through the port |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in runs:
         phases = ", ".join(f"{p['name']} ({p['start']:.1f})" for p in r["phases"])
-        lines.append(f"| {r['run']} | {phases} | {r['planning_time'] * 1e3:.1f} | {r['duration']:.1f} | "
-                     f"{r['max_planned_rcm_error_inserted'] * 1e3:.3f} | "
-                     f"{r['max_executed_rcm_error_inserted'] * 1e3:.3f} | "
-                     f"{'yes' if r['outside_or_through_port'] else 'NO: ' + r['first_violation']} |")
+        lines.append(
+            f"| {r['run']} | {phases} | {r['planning_time'] * 1e3:.1f} | "
+            f"{r['duration']:.1f} | "
+            f"{r['max_planned_rcm_error_inserted'] * 1e3:.3f} | "
+            f"{r['max_executed_rcm_error_inserted'] * 1e3:.3f} | "
+            f"{'yes' if r['outside_or_through_port'] else 'NO: ' + r['first_violation']} |"
+        )
     return "\n".join(lines)
 
 
 def results_table(rows: list[dict]) -> str:
-    lines = ["| planner | planning time [ms] | nodes | path length [rad] | distance to goal [rad] | "
-             "max planned RCM error [mm] | max executed RCM error [mm] | tracking error [mrad] |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| planner | planning time [ms] | nodes | path length [rad] | distance to goal "
+        "[rad] | "
+        "max planned RCM error [mm] | max executed RCM error [mm] | tracking error [mrad] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['planner']} | {r['planning_time'] * 1e3:.1f} | {r['nodes']} | {r['path_length']:.3f} | "
-                     f"{r['distance_to_goal']:.2e} | {r['max_planned_rcm_error'] * 1e3:.3f} | "
-                     f"{r['max_executed_rcm_error'] * 1e3:.3f} | {r['tracking_error'] * 1e3:.3f} |")
+        lines.append(
+            f"| {r['planner']} | {r['planning_time'] * 1e3:.1f} | {r['nodes']} | "
+            f"{r['path_length']:.3f} | "
+            f"{r['distance_to_goal']:.2e} | {r['max_planned_rcm_error'] * 1e3:.3f} | "
+            f"{r['max_executed_rcm_error'] * 1e3:.3f} | "
+            f"{r['tracking_error'] * 1e3:.3f} |"
+        )
     return "\n".join(lines)
 
 
 def plot_rcm_error(rows: list[dict], tolerance: float, path: Path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     figure, axis = plt.subplots(figsize=(8, 4.5))
     for r in rows:
         axis.plot(r["_times"], np.array(r["_rcm"]) * 1e3, label=r["planner"])
@@ -60,33 +76,46 @@ def plot_rcm_error(rows: list[dict], tolerance: float, path: Path) -> None:
 
 def _write_json(path: Path, rows: list[dict]) -> None:
     """Without the "_" entries (the measured samples behind the plots)."""
-    path.write_text(json.dumps([{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1))
+    path.write_text(
+        json.dumps([{k: v for k, v in r.items() if not k.startswith("_")} for r in rows], indent=1)
+    )
 
 
 def print_row(row: dict) -> None:
-    print(f"{row['planner']:>18}: planned in {row['planning_time'] * 1e3:6.1f} ms, executed RCM error "
-          f"{row['max_executed_rcm_error'] * 1e3:.3f} mm, tracking {row['tracking_error'] * 1e3:.3f} mrad", flush=True)
+    print(
+        f"{row['planner']:>18}: planned in {row['planning_time'] * 1e3:6.1f} ms, executed RCM "
+        "error "
+        f"{row['max_executed_rcm_error'] * 1e3:.3f} mm, tracking "
+        f"{row['tracking_error'] * 1e3:.3f} mrad",
+        flush=True,
+    )
 
 
 def print_hybrid(run: dict) -> None:
     phases = " -> ".join(p["name"] for p in run["phases"])
-    print(f"{run['run']:>18}: {phases} planned in {run['planning_time'] * 1e3:.1f} ms, executed {run['duration']:.1f} s, "
-          f"RCM error while inserted {run['max_executed_rcm_error_inserted'] * 1e3:.3f} mm, body entered only "
-          f"through the port: {'yes' if run['outside_or_through_port'] else 'NO'}", flush=True)
+    print(
+        f"{run['run']:>18}: {phases} planned in {run['planning_time'] * 1e3:.1f} ms, executed "
+        f"{run['duration']:.1f} s, "
+        f"RCM error while inserted {run['max_executed_rcm_error_inserted'] * 1e3:.3f} mm, "
+        "body entered only "
+        f"through the port: {'yes' if run['outside_or_through_port'] else 'NO'}",
+        flush=True,
+    )
 
 
 @dataclass
 class DemoReport:
-    """What a demo run produced: a row per planner (DemoSession.run), one per insertion / retraction
-    (DemoSession.hybrid), and the reason the run stopped early, if it did."""
+    """What a demo run produced: a row per planner (DemoSession.run), one per insertion /
+    retraction (DemoSession.hybrid), and the reason the run stopped early, if it did."""
+
     problem: Problem
     rows: list[dict] = field(default_factory=list)
     runs: list[dict] = field(default_factory=list)
     failure: str = ""
 
     def failures(self) -> list[str]:
-        """Why the demo failed (empty: it passed): a step that did not run or did not finish, an executed
-        RCM error over the tolerance or not a number, the body entered beside the port."""
+        """Why the demo failed (empty: it passed): a step that did not run or did not finish, an
+        executed RCM error over the tolerance or not a number, the body entered beside the port."""
         tolerance = self.problem.constraint.tolerance
         reasons = [self.failure] if self.failure else []
         missing = [name for name in DEMO_PLANNERS if name not in {r["planner"] for r in self.rows}]
@@ -94,23 +123,34 @@ class DemoReport:
         if missing and not self.failure:
             reasons.append(f"no result for {', '.join(missing)}")
         over = [r["planner"] for r in self.rows if not r["max_executed_rcm_error"] <= tolerance]
-        over += [r["run"] for r in self.runs if not r["max_executed_rcm_error_inserted"] <= tolerance]
+        over += [
+            r["run"] for r in self.runs if not r["max_executed_rcm_error_inserted"] <= tolerance
+        ]
         if over:
-            reasons.append("executed RCM error over the tolerance (or not measured) for " + ", ".join(over))
-        entered = [f"{r['run']}: {r['first_violation']}" for r in self.runs if not r["outside_or_through_port"]]
+            reasons.append(
+                "executed RCM error over the tolerance (or not measured) for " + ", ".join(over)
+            )
+        entered = [
+            f"{r['run']}: {r['first_violation']}"
+            for r in self.runs
+            if not r["outside_or_through_port"]
+        ]
         if entered:
             reasons.append("the body was entered beside the port: " + "; ".join(entered))
         return reasons
 
     def write(self, out: Path, goal_tip: np.ndarray) -> str:
-        """results.md / .json, insertion.json, rcm_error.png and the pictures; returns the markdown."""
+        """results.md / .json, insertion.json, rcm_error.png and the pictures; returns the
+        markdown."""
         text = f"# rcm demo: {self.problem.name}\n"
         if self.rows:
             text += f"\n{results_table(self.rows)}\n"
             _write_json(out / "results.json", self.rows)
             plot_rcm_error(self.rows, self.problem.constraint.tolerance, out / "rcm_error.png")
         if self.runs:
-            text += f"\n## Insertion and retraction through the port\n\n{hybrid_table(self.runs)}\n"
+            text += (
+                f"\n## Insertion and retraction through the port\n\n{hybrid_table(self.runs)}\n"
+            )
             _write_json(out / "insertion.json", self.runs)
         (out / "results.md").write_text(text)
         self._render(out, goal_tip)
@@ -118,11 +158,20 @@ class DemoReport:
 
     def _render(self, out: Path, goal_tip: np.ndarray) -> None:
         from iiwa_needle_description.render import render_strip
+
         constraint, shapes = self.problem.constraint, [o.shape for o in self.problem.obstacles]
-        spheres = [(constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
-                   (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12))]
+        spheres = [
+            (constraint.point, constraint.tolerance, (1.0, 0.2, 0.2, 0.8)),
+            (constraint.point, constraint.safety_radius, (0.2, 0.6, 1.0, 0.12)),
+        ]
         for r in self.rows:
-            render_strip(np.array(r["_measured"]), out / f"motion_{r['planner']}.png",
-                         [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))], shapes=shapes)
+            render_strip(
+                np.array(r["_measured"]),
+                out / f"motion_{r['planner']}.png",
+                [*spheres, (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))],
+                shapes=shapes,
+            )
         for r in self.runs:
-            render_strip(np.array(r["_measured"]), out / f"{r['run']}.png", spheres, frames=6, shapes=shapes)
+            render_strip(
+                np.array(r["_measured"]), out / f"{r['run']}.png", spheres, frames=6, shapes=shapes
+            )

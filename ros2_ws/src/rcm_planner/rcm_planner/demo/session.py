@@ -1,5 +1,6 @@
 """The demo's session with the running system: the client, the measured joint states, and each run
 (a planner's seed motion, an insertion or retraction) executed and judged on what was measured."""
+
 from __future__ import annotations
 
 import math
@@ -10,7 +11,7 @@ import numpy as np
 
 from ..core import RcmPlanner, body_entry_violation, tool_geometry
 
-RETURN_TOLERANCE = 2e-3   # rad: close enough to the start not to plan a return first
+RETURN_TOLERANCE = 2e-3  # rad: close enough to the start not to plan a return first
 
 
 class JointStateLog:
@@ -18,6 +19,7 @@ class JointStateLog:
 
     def __init__(self, node, joint_names):
         from sensor_msgs.msg import JointState
+
         self._lock = threading.Lock()
         self._names = list(joint_names)
         self.samples: list[tuple[float, np.ndarray]] = []
@@ -66,9 +68,11 @@ def _spin_until(executor, condition, timeout: float) -> bool:
 class DemoSession:
     def __init__(self, bringup):
         import rclpy
+
         from ..client import RcmPlannerClient
+
         self.bringup = bringup
-        self.planner = RcmPlanner()   # the node's scene and checks, to judge the measured motion
+        self.planner = RcmPlanner()  # the node's scene and checks, to judge the measured motion
         self.robot = self.planner.robot
         self.data = self.robot.create_data()
         self.problem = self.planner.problem
@@ -79,6 +83,7 @@ class DemoSession:
 
     def close(self) -> None:
         import rclpy
+
         self.client.destroy()
         rclpy.shutdown()
 
@@ -95,7 +100,9 @@ class DemoSession:
         current = self.states.latest()
         if np.linalg.norm(current - self.problem.start) <= RETURN_TOLERANCE:
             return
-        response = self.client.plan(goal=self.problem.start, planner="rrt_connect", seed=1, execute=True)
+        response = self.client.plan(
+            goal=self.problem.start, planner="rrt_connect", seed=1, execute=True
+        )
         if not response.success:
             raise RuntimeError(f"return to the start failed: {response.message}")
 
@@ -103,10 +110,11 @@ class DemoSession:
         self.bringup.check_alive()
         self.go_to_start()
         began = time.monotonic()
-        response = self.client.plan(start=self.problem.start, goal=self.problem.goal, planner=planner,
-                                    seed=1, execute=True)
+        response = self.client.plan(
+            start=self.problem.start, goal=self.problem.goal, planner=planner, seed=1, execute=True
+        )
         ended = time.monotonic()
-        _spin_until(self.executor, lambda: False, 0.3)   # the last joint states after the motion
+        _spin_until(self.executor, lambda: False, 0.3)  # the last joint states after the motion
         if not response.success:
             raise RuntimeError(f"{planner}: {response.message}")
         reference = np.array([p.positions for p in response.trajectory.points])
@@ -115,22 +123,29 @@ class DemoSession:
         rcm = np.array([tool_geometry(*self.data.tool(q), point).rcm_distance for q in measured])
         metrics = response.metrics
         return {
-            "planner": planner, "planning_time": metrics.planning_time, "nodes": metrics.nodes,
-            "path_length": metrics.path_length, "distance_to_goal": metrics.distance_to_goal,
+            "planner": planner,
+            "planning_time": metrics.planning_time,
+            "nodes": metrics.nodes,
+            "path_length": metrics.path_length,
+            "distance_to_goal": metrics.distance_to_goal,
             "max_planned_rcm_error": metrics.max_rcm_error,
             "max_executed_rcm_error": float(rcm.max()) if len(rcm) else math.nan,
             "tracking_error": contour_error(measured, reference) if len(measured) else math.nan,
-            "final_error": float(np.linalg.norm(measured[-1] - reference[-1])) if len(measured) else math.nan,
+            "final_error": float(np.linalg.norm(measured[-1] - reference[-1]))
+            if len(measured)
+            else math.nan,
             "waypoints": metrics.waypoints,
             "duration": _seconds(response.trajectory.points[-1].time_from_start),
             "samples": len(measured),
-            "_times": times.tolist(), "_rcm": rcm.tolist(), "_measured": measured.tolist(),
+            "_times": times.tolist(),
+            "_rcm": rcm.tolist(),
+            "_measured": measured.tolist(),
         }
 
-
     def hybrid(self, name: str, **request) -> dict:
-        """An insertion or retraction (plan_insertion, executed), judged on the measured joint states:
-        outside the body or through the port only, and the RCM error while the tip is inside."""
+        """An insertion or retraction (plan_insertion, executed), judged on the measured joint
+        states: outside the body or through the port only, and the RCM error while the tip is
+        inside."""
         self.bringup.check_alive()
         began = time.monotonic()
         response = self.client.plan_insertion(seed=1, execute=True, **request)
@@ -140,20 +155,33 @@ class DemoSession:
             raise RuntimeError(f"{name}: {response.message}")
         times, measured = self.states.between(began, ended + 0.3)
         on_axis = self.planner.checker(None, "on_axis")
-        violations = [v for v in (body_entry_violation(on_axis, q, self.data) for q in measured) if v]
+        violations = [
+            v for v in (body_entry_violation(on_axis, q, self.data) for q in measured) if v
+        ]
         body, point = self.planner.patient, self.problem.constraint.point
         tools = [self.data.tool(q) for q in measured]
-        inside = [tool_geometry(base, tip, point).rcm_distance for base, tip in tools if body.depth_value(tip) < 1.0]
-        return {"run": name, "phases": [{"name": n, "start": s} for n, s in zip(response.phase_names,
-                                                                               response.phase_starts)],
-                "planning_time": response.metrics.planning_time,
-                "duration": _seconds(response.trajectory.points[-1].time_from_start),
-                "port_crossing_time": response.port_crossing_time,
-                "max_planned_rcm_error_inserted": response.metrics.max_rcm_error,
-                "max_executed_rcm_error_inserted": max(inside) if inside else math.nan,
-                "samples": len(measured), "samples_inserted": len(inside),
-                "outside_or_through_port": not violations, "first_violation": violations[0] if violations else "",
-                "_measured": measured.tolist()}
+        inside = [
+            tool_geometry(base, tip, point).rcm_distance
+            for base, tip in tools
+            if body.depth_value(tip) < 1.0
+        ]
+        return {
+            "run": name,
+            "phases": [
+                {"name": n, "start": s}
+                for n, s in zip(response.phase_names, response.phase_starts)
+            ],
+            "planning_time": response.metrics.planning_time,
+            "duration": _seconds(response.trajectory.points[-1].time_from_start),
+            "port_crossing_time": response.port_crossing_time,
+            "max_planned_rcm_error_inserted": response.metrics.max_rcm_error,
+            "max_executed_rcm_error_inserted": max(inside) if inside else math.nan,
+            "samples": len(measured),
+            "samples_inserted": len(inside),
+            "outside_or_through_port": not violations,
+            "first_violation": violations[0] if violations else "",
+            "_measured": measured.tolist(),
+        }
 
 
 def _seconds(duration) -> float:

@@ -1,0 +1,200 @@
+"""The `rcm` commands that call the running planner_node: `rcm plan` and `rcm insert`."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from .core import PLANNER_NAMES
+
+# rad: no joint of the iiwa turns further; a goal beyond it was most likely typed in degrees
+LARGEST_JOINT_ANGLE = math.radians(175.0)
+
+
+class AngleError(ValueError):
+    pass
+
+
+def _print_plan(response) -> None:
+    metrics = response.metrics
+    print(
+        f"{'success' if response.success else 'FAILED'} ({response.error_code.name}): "
+        f"{response.message}"
+    )
+    if response.success:
+        print(f"  planning time   {metrics.planning_time * 1e3:10.1f} ms")
+        print(f"  iterations      {metrics.iterations:10d}")
+        print(f"  nodes           {metrics.nodes:10d}")
+        print(f"  path length     {metrics.path_length:10.4f} rad")
+        print(f"  distance to goal{metrics.distance_to_goal:10.2e} rad")
+        print(f"  max RCM error   {metrics.max_rcm_error * 1e3:10.4f} mm")
+        print(f"  waypoints       {metrics.waypoints:10d}")
+        last = response.trajectory.points[-1].time_from_start
+        print(f"  duration        {last.sec + last.nanosec * 1e-9:10.2f} s")
+        for name, start in zip(
+            getattr(response, "phase_names", ()), getattr(response, "phase_starts", ())
+        ):
+            print(f"  phase {name:<10}{start:10.2f} s")
+
+
+def _with_client(command: str, wait: float, send) -> int:
+    """Run send(client) against the running planner_node; print and map the outcome to an exit
+    code."""
+    import rclpy
+
+    from .client import RcmPlannerClient
+
+    rclpy.init()
+    client = RcmPlannerClient(f"rcm_{command}_cli")
+    try:
+        if not client.wait_for_server(0.5):
+            print(
+                f"rcm {command}: waiting up to {wait:g} s for the planner (Ctrl-C to stop)",
+                file=sys.stderr,
+                flush=True,
+            )
+        if not client.wait_for_server(wait):
+            print(
+                f"rcm {command}: error: the planner's services are not available after "
+                f"{wait:g} s "
+                "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)",
+                file=sys.stderr,
+            )
+            return 3
+        response = send(client)
+        _print_plan(response)
+        return 0 if response.success else 1
+    except TimeoutError as error:
+        print(f"rcm {command}: error: {error}", file=sys.stderr)
+        return 3
+    finally:
+        client.destroy()
+        rclpy.shutdown()
+
+
+def _angles(rad, deg, option: str):
+    """Joint angles [rad] from --OPTION (rad) or --OPTION-deg; radians that cannot be joint angles
+    were most likely typed in degrees: say so."""
+    if rad is not None:
+        if max(abs(v) for v in rad) > LARGEST_JOINT_ANGLE:
+            raise AngleError(
+                f"--{option} takes radians; {max(rad, key=abs):g} is beyond every joint's range "
+                f"(|q| <= {LARGEST_JOINT_ANGLE:.3f} rad): for degrees use --{option}-deg"
+            )
+        return rad
+    return np.radians(deg).tolist() if deg else None
+
+
+def plan_command(args) -> int:
+    request = {
+        "goal": _angles(args.goal, args.goal_deg, "goal"),
+        "goal_tip": args.goal_tip,
+        "start": _angles(args.start, args.start_deg, "start"),
+        "planner": args.planner,
+        "seed": args.seed,
+        "execute": args.execute,
+        "time_limit": args.time_limit,
+        "max_iterations": args.max_iterations,
+        "step_size": args.step_size,
+        "goal_tolerance": args.goal_tolerance,
+    }
+    return _with_client("plan", args.wait, lambda client: client.plan(**request))
+
+
+def insert_command(args) -> int:
+    request = {
+        "start": _angles(args.start, args.start_deg, "start"),
+        "goal": _angles(args.goal, args.goal_deg, "goal"),
+        "goal_tip": args.goal_tip,
+        "approach_distance": args.approach_distance,
+        "insertion_depth": args.depth,
+        "planner": args.planner,
+        "retract": args.retract,
+        "execute": args.execute,
+        "seed": args.seed,
+        "time_limit": args.time_limit,
+    }
+    return _with_client("insert", args.wait, lambda client: client.plan_insertion(**request))
+
+
+def _common(parser, what: str) -> None:
+    """The options rcm plan and rcm insert share."""
+    begin = parser.add_mutually_exclusive_group()
+    begin.add_argument(
+        "--start", type=float, nargs=7, metavar="RAD", help="start [rad] (default: /joint_states)"
+    )
+    begin.add_argument("--start-deg", type=float, nargs=7, metavar="DEG", help="start [deg]")
+    parser.add_argument("--planner", default="", help=f"{', '.join(PLANNER_NAMES)} ({what})")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (0 = nondeterministic)")
+    parser.add_argument("--time-limit", type=float, default=0.0, help="s (0 = the node's default)")
+    parser.add_argument("--execute", action="store_true", help="execute on the simulator")
+    parser.add_argument(
+        "--wait", type=float, default=10.0, help="s to wait for the planner's services"
+    )
+
+
+def _plan_parser(commands, formatter) -> None:
+    plan = commands.add_parser(
+        "plan",
+        help="plan (and optionally execute) with the running planner_node",
+        formatter_class=formatter,
+    )
+    plan.set_defaults(handler=plan_command)
+    goal = plan.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--goal", type=float, nargs=7, metavar="RAD", help="goal joint angles [rad]")
+    goal.add_argument(
+        "--goal-deg", type=float, nargs=7, metavar="DEG", help="goal joint angles [deg]"
+    )
+    goal.add_argument(
+        "--goal-tip", type=float, nargs=3, metavar="M", help="needle-tip target [m], base frame"
+    )
+    _common(plan, "'' = the node's default planner")
+    plan.add_argument("--max-iterations", type=int, default=0, help="0 = the planner's default")
+    plan.add_argument(
+        "--step-size", type=float, default=0.0, help="rad (0 = the planner's default)"
+    )
+    plan.add_argument("--goal-tolerance", type=float, default=0.0, help="rad (0 = the problem's)")
+
+
+def _insert_parser(commands, formatter) -> None:
+    insert = commands.add_parser(
+        "insert",
+        help="insert the needle through the port from outside the body "
+        "(or --retract), with the running planner_node",
+        formatter_class=formatter,
+    )
+    insert.set_defaults(handler=insert_command)
+    target = insert.add_mutually_exclusive_group()
+    target.add_argument(
+        "--goal",
+        type=float,
+        nargs=7,
+        metavar="RAD",
+        help="then under the RCM to these joint angles [rad] (with --retract: free space to them)",
+    )
+    target.add_argument("--goal-deg", type=float, nargs=7, metavar="DEG", help="the same in deg")
+    target.add_argument(
+        "--goal-tip",
+        type=float,
+        nargs=3,
+        metavar="M",
+        help="then under the RCM to this tip position [m], base frame",
+    )
+    _common(insert, "of the free-space phases; '' = rrt_connect")
+    insert.add_argument("--retract", action="store_true", help="retract out of the body instead")
+    insert.add_argument(
+        "--approach-distance", type=float, default=0.0, help="m (0 = the node's default)"
+    )
+    insert.add_argument(
+        "--depth",
+        type=float,
+        default=0.0,
+        help="insertion depth past the port, m (0 = the node's default)",
+    )
+
+
+def add_commands(commands, formatter) -> None:
+    _plan_parser(commands, formatter)
+    _insert_parser(commands, formatter)

@@ -1,0 +1,86 @@
+"""What the project's nodes share: their settings as declared ROS parameters, and a main loop that
+stops cleanly on SIGINT / SIGTERM however many arrive (rclpy's own handlers raise
+KeyboardInterrupt wherever the main thread happens to be, also inside destroy_node)."""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+SPIN_TIMEOUT = 0.1  # s: the longest an executor waits before it checks for a stop
+
+
+def _flatten(prefix: str, values: dict) -> dict:
+    flat = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(f"{name}.", value))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _nest(flat: dict) -> dict:
+    nested: dict = {}
+    for name, value in flat.items():
+        *parents, leaf = name.split(".")
+        level = nested
+        for parent in parents:
+            level = level.setdefault(parent, {})
+        level[leaf] = value
+    return nested
+
+
+def declare_settings(node):
+    """planner_node's parameters, declared with config/planner_node.yaml's values as defaults (the
+    nested keys dotted: planners.rrt.goal_bias); a misspelt override is an error naming it."""
+    from .core import PlannerSettings  # not for the recorder: the planning core loads Pinocchio
+
+    defaults = _flatten("", PlannerSettings.load().as_dict())
+    for name, value in defaults.items():
+        node.declare_parameter(name, value)
+    values = {name: node.get_parameter(name).value for name in defaults}
+    # rclpy ignores overrides of parameters nobody declared: a misspelt one would go unnoticed.
+    unknown = set(getattr(node, "_parameter_overrides", {})) - set(values) - {"use_sim_time"}
+    if unknown:
+        raise ValueError(f"unknown parameters {sorted(unknown)} (see config/planner_node.yaml)")
+    return PlannerSettings.from_dict(_nest(values))
+
+
+def stop_on_signals() -> threading.Event:
+    """Set by SIGINT or SIGTERM, however many arrive: the node then stops between two callbacks."""
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    return stop
+
+
+def spin_until(executor, stop: threading.Event) -> None:
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+
+
+def without_node_name(argv: list[str]) -> list[str]:
+    """The ROS arguments of a command line (`--ros-args ... [--]`) without a node-name remap
+    (`-r __node:=NAME`, as `ros2 launch` gives for name=): for a second node of the process, which
+    must keep a name of its own."""
+    kept, inside, i = [], False, 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif (
+            inside
+            and arg in ("-r", "--remap")
+            and argv[i + 1 : i + 2]
+            and argv[i + 1].startswith("__node:=")
+        ):
+            i += 2
+            continue
+        elif inside:
+            kept.append(arg)
+        i += 1
+    return ["--ros-args", *kept] if kept else []
