@@ -356,16 +356,24 @@ class SimNode(Node):
 
 
 def stop_on_signals() -> threading.Event:
-    """Set by SIGINT or SIGTERM, however many arrive: the node then stops between two callbacks."""
+    """Set by SIGINT or SIGTERM: the node then stops between two callbacks. Later ones are ignored
+    (Python's own exit would otherwise restore the default handler: killed while finishing)."""
     stop = threading.Event()
+
+    def on_signal(*_) -> None:
+        stop.set()
+        for ignored in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(ignored, signal.SIG_IGN)
+
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, on_signal)
     return stop
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
     stop = stop_on_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = SimNode()
     except (ValueError, OSError, ParameterException, DescriptionError) as error:

@@ -49,10 +49,17 @@ def declare_settings(node):
 
 
 def stop_on_signals() -> threading.Event:
-    """Set by SIGINT or SIGTERM, however many arrive: the node then stops between two callbacks."""
+    """Set by SIGINT or SIGTERM: the node then stops between two callbacks. Later ones are ignored
+    (Python's own exit would otherwise restore the default handler: killed while finishing)."""
     stop = threading.Event()
+
+    def on_signal(*_) -> None:
+        stop.set()
+        for ignored in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(ignored, signal.SIG_IGN)
+
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, on_signal)
     return stop
 
 

@@ -325,8 +325,9 @@ class PlannerNode(Node):
 
 def main(args=None) -> int:
     argv = sys.argv if args is None else args
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
     stop = stop_on_signals()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = PlannerNode(without_node_name(argv))
     except ValueError as error:  # bad parameters or problem file: one clear line, no traceback

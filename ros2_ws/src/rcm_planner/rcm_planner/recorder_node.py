@@ -305,8 +305,9 @@ def main(args=None):
     # Ctrl-C and SIGTERM end the spin between two callbacks, never inside one, and the bag is
     # finalised while the node is still up (rclpy's own handlers would invalidate the context
     # under a running callback).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
     stop = stop_on_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = RecorderNode()
     except (
