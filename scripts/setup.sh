@@ -111,13 +111,15 @@ fi
 
 # --- colcon build: only when the requirements or the sources' build inputs changed ----------
 # With --symlink-install the Python modules and data files are symlinked into install/, so
-# their edits need no rebuild; what does: added/removed files, package metadata, interfaces.
+# their edits need no rebuild; what does: added/removed files, package metadata, interfaces and
+# the compiled kernel's C++ sources (rcm_kernel).
 src_state() {
   cd "$WS/src"
   find . -name __pycache__ -prune -o -type f -print | LC_ALL=C sort
   find . -name __pycache__ -prune -o -type f \( -name setup.py -o -name setup.cfg \
     -o -name package.xml -o -name CMakeLists.txt -o -name '*.cmake' -o -name '*.msg' \
-    -o -name '*.srv' -o -name '*.action' -o -name '*.idl' \) -print0 | LC_ALL=C sort -z |
+    -o -name '*.srv' -o -name '*.action' -o -name '*.idl' -o -name '*.cpp' -o -name '*.hpp' \
+    -o -name '*.h' \) -print0 | LC_ALL=C sort -z |
     xargs -0 -r sha256sum
 }
 build_stamp="$WS/build/.setup-stamp"  # line 1: requirements hash, line 2: sources hash

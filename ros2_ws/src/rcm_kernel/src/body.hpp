@@ -1,0 +1,21 @@
+// The patient body (a convex sphere, ellipsoid or box): its gauge (< 1 inside, 1 on the surface)
+// and where a segment first enters it, as the port rows need them.
+#pragma once
+
+#include <optional>
+
+#include "distances.hpp"
+
+namespace rcm {
+
+struct Body {
+  bool is_box = false;
+  Vec3 centre;
+  Mat3 to_local;   // base-frame offsets -> body frame scaled so that the surface is the unit sphere/cube
+
+  static Body of(const Shape& shape);
+  double depth_value(const Vec3& x) const;
+  std::optional<Vec3> entry(const Vec3& base, const Vec3& tip) const;
+};
+
+}  // namespace rcm

@@ -1,0 +1,94 @@
+// All checks of one problem, as the Python ValidityChecker describes them: scalar rows (ids in
+// check_rows.ROW_KINDS order) then collision pairs, each a signed margin with per-joint motion
+// bounds; joint limits; the certified edge check. Immutable after construction: shareable by threads.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "body.hpp"
+
+namespace rcm {
+
+// The scalar rows, in the order of rcm_planner.core.check_rows.ROW_KINDS (the row ids).
+enum RowKind {
+  kRcm, kRcmBetween, kOrientation, kMaxTilt, kSafetyTip, kSafetyBase, kTipInBody, kPortCrossing,
+  kRowKinds
+};
+extern const char* const kRowNames[kRowKinds];
+
+struct Constraint {
+  Vec3 point = Vec3::Zero();
+  Vec3 outward_normal = Vec3::Zero();
+  double tolerance = 0.01;
+  double safety_radius = 0.0;
+  double max_tilt = 0.0;
+};
+
+struct Row {
+  int kind;
+  double limit;
+  VecQ weights;
+};
+
+struct Pair {
+  bool self_collision;  // second: a capsule (self_collision) or an obstacle
+  int first, second;
+  VecQ weights;
+};
+
+enum class EdgeStatus { ok = 0, start_failed = 1, failed = 2, not_certified = 3, joint_limits = 4,
+                        end_invalid = 5 };
+
+struct EdgeResult {
+  EdgeStatus status;
+  int samples;
+  double fraction;   // where along the edge the check stopped (1 = whole edge)
+  bool ok() const { return status == EdgeStatus::ok; }
+};
+
+struct CheckerOptions {
+  bool joint_limits = true;
+  bool nodes_only = false;       // edges: only the end configuration (the seed's way)
+  double min_edge_step = 1e-3;   // fraction of the edge
+};
+
+class Checker {
+ public:
+  Checker(Model model, Constraint constraint, std::vector<Row> rows, std::vector<Pair> pairs,
+          std::vector<Shape> shapes, int patient, CheckerOptions options);
+
+  const Model& model() const { return model_; }
+  const Constraint& constraint() const { return constraint_; }
+  const CheckerOptions& options() const { return options_; }
+  size_t checks() const { return rows_.size() + pairs_.size(); }
+
+  bool within_limits(const VecQ& q) const;
+  // Values and margins of every row, then every pair (exact distances).
+  void measure(const VecQ& q, double* values, double* margins) const;
+  bool is_valid(const VecQ& q) const;  // joint limits (when on) and every margin >= 0
+  EdgeResult check_edge(const VecQ& q0, const VecQ& q1) const;
+
+ private:
+  struct Tool;
+  Tool tool_state(const Kinematics& kin) const;
+  void evaluate_row(const Row& row, const Tool& tool, double& value, double& margin) const;
+  double pair_distance(const Pair& pair, const Kinematics& kin) const;
+  double pair_bound(const Pair& pair, const Kinematics& kin) const;
+  // min over checks of margin / rate at q (rates: one per check), or -1 if a margin is negative.
+  // Pairs whose lower bound cannot lower that minimum are not evaluated exactly.
+  double certified_radius(const VecQ& q, const std::vector<double>& rates) const;
+  bool margins_ok(const VecQ& q) const;
+  EdgeResult explain_stall(const VecQ& q0, const VecQ& delta, double stalled_at, int samples) const;
+
+  Model model_;
+  Constraint constraint_;
+  std::vector<Row> rows_;
+  std::vector<Pair> pairs_;
+  std::vector<Shape> shapes_;
+  std::optional<Body> patient_;
+  CheckerOptions options_;
+};
+
+}  // namespace rcm

@@ -1,0 +1,41 @@
+// Distances between a robot capsule and the other shapes, exact (closed form where one exists,
+// otherwise a convex 1-D minimisation along the capsule's segment), and cheap lower bounds that let
+// the checker skip pairs that cannot decide a verdict or a certified radius.
+#pragma once
+
+#include "model.hpp"
+
+namespace rcm {
+
+enum class ShapeKind { sphere = 0, box = 1, capsule = 2, ellipsoid = 3 };
+
+// An obstacle fixed in the base frame. sizes: sphere (radius), box (half extents), capsule
+// (radius, half length; axis = pose z), ellipsoid (semi-axes).
+struct Shape {
+  ShapeKind kind = ShapeKind::sphere;
+  Pose pose;
+  Vec3 sizes = Vec3::Zero();
+  double bounding_radius = 0.0;   // of a sphere around pose.translation holding the shape
+  Mat3 to_unit;                   // ellipsoid: base-frame offsets -> unit-sphere coordinates
+
+  static Shape make(ShapeKind kind, const Pose& pose, const Vec3& sizes);
+  Vec3 segment_a() const;  // capsule obstacles: their segment
+  Vec3 segment_b() const;
+};
+
+// Squared distance between the segments a0-a1 and b0-b1.
+double segment_segment_sq(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1);
+// Distance of x from the segment a-b.
+double point_segment(const Vec3& x, const Vec3& a, const Vec3& b);
+
+// Signed distance [m] of a capsule from a capsule / shape: negative when they overlap (its value
+// then only says so: for box and ellipsoid it is minus the capsule radius, not a depth).
+double capsule_capsule(const PlacedCapsule& first, const PlacedCapsule& second);
+double capsule_shape(const PlacedCapsule& capsule, const Shape& shape);
+
+// Lower bounds of the same distances, from bounding spheres (and the unit-sphere frame for an
+// ellipsoid: distances shrink at most by its smallest semi-axis there).
+double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& second);
+double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape);
+
+}  // namespace rcm

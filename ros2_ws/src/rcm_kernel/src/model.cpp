@@ -1,0 +1,60 @@
+#include "model.hpp"
+
+#include <cmath>
+
+namespace rcm {
+
+namespace {
+
+// Rotation by angle about a unit axis (Rodrigues), exact for the common z axis.
+Mat3 axis_rotation(const Vec3& axis, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  if (axis.x() == 0.0 && axis.y() == 0.0 && axis.z() == 1.0) {
+    Mat3 r;
+    r << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    return r;
+  }
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
+
+}  // namespace
+
+void Kinematics::update(const Model& model, const VecQ& q, bool with_capsules) {
+  joints[0] = Pose{};
+  for (int k = 0; k < kJoints; ++k) {
+    const Pose placed = joints[k] * model.joint_placements[k];
+    joints[k + 1] = {placed.rotation * axis_rotation(model.axes[k], q[k]), placed.translation};
+  }
+  const Pose& last = joints[kJoints];
+  flange = last * model.flange;
+  tip = last.apply(model.tip.translation);
+  if (!with_capsules) return;
+  for (size_t i = 0; i < model.capsules.size(); ++i) {
+    const Capsule& c = model.capsules[i];
+    const Pose& frame = joints[c.joint];
+    capsules[i] = {frame.apply(c.placement.translation),
+                   frame.rotation * (c.placement.rotation.col(2) * c.half_length), c.half_length,
+                   c.radius};
+  }
+}
+
+Eigen::Matrix<double, 3, kJoints> point_jacobian(const Model& model, const Kinematics& kin,
+                                                const Vec3& point) {
+  Eigen::Matrix<double, 3, kJoints> jacobian;
+  for (int k = 0; k < kJoints; ++k) {
+    const Pose& frame = kin.joints[k + 1];
+    const Vec3 axis = frame.rotation * model.axes[k];
+    jacobian.col(k) = axis.cross(point - frame.translation);
+  }
+  return jacobian;
+}
+
+Eigen::Matrix<double, 6, kJoints> flange_jacobian(const Model& model, const Kinematics& kin) {
+  Eigen::Matrix<double, 6, kJoints> jacobian;
+  jacobian.topRows<3>() = point_jacobian(model, kin, kin.flange.translation);
+  for (int k = 0; k < kJoints; ++k)
+    jacobian.block<3, 1>(3, k) = kin.joints[k + 1].rotation * model.axes[k];
+  return jacobian;
+}
+
+}  // namespace rcm
