@@ -1,8 +1,164 @@
-// Bindings of the planning loops and post-processing (phase 2).
+// Bindings of the planning loops and post-processing: planners, walk, shortcut, densify, timing,
+// dense RCM error, the insertion line. Each releases the GIL while it works.
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+
+#include <stdexcept>
+
 #include "arrays.hpp"
+#include "line.hpp"
+#include "planners.hpp"
+#include "postprocess.hpp"
+#include "timing.hpp"
 
 namespace rcm::py {
 
-void bind_planning(nb::module_&) {}
+using namespace nb::literals;
+
+namespace {
+
+nb::dict search_dict(const Search& search) {
+  nb::dict out;
+  out["path"] = search.solved() ? nb::object(nb::cast(to_numpy(search.path))) : nb::none();
+  out["iterations"] = search.iterations;
+  out["nodes"] = search.nodes;
+  out["best_distance"] = search.best_distance;
+  out["time_to_first_solution"] = search.time_to_first_solution;
+  out["first_solution_iteration"] = search.first_solution_iteration;
+  out["stopped_by"] = search.stopped_by;
+  return out;
+}
+
+nb::dict search(const Checker& checker, const std::string& planner, const Array& start, const Array& goal,
+                double goal_tolerance, int max_iterations, double time_limit, double step, bool projection,
+                Random& random, double goal_bias, double extend_fraction, double neighbourhood_radius) {
+  const Task task{configuration(start, "start"), configuration(goal, "goal"), goal_tolerance, max_iterations,
+                  time_limit, step};
+  if (!(step > 0.0) || !(time_limit >= 0.0) || max_iterations < 0 || !(goal_tolerance > 0.0))
+    throw std::invalid_argument("step and goal_tolerance must be positive, time_limit and max_iterations >= 0");
+  const SeedSettings settings{goal_bias, extend_fraction, neighbourhood_radius};
+  if (planner != "rrt_connect" && planner != "rrt" && planner != "rrt_star" && planner != "informed_rrt_star")
+    throw std::invalid_argument("unknown planner '" + planner + "'");
+  Search result;
+  {
+    nb::gil_scoped_release release;
+    const Space space(checker, projection);
+    if (planner == "rrt_connect") result = rrt_connect(space, task, random);
+    else if (planner == "rrt") result = rrt(space, task, settings, random);
+    else result = rrt_star(space, task, settings, random, planner == "informed_rrt_star");
+  }
+  return search_dict(result);
+}
+
+Out walk(const Checker& checker, bool projection, const Array& from, const Array& to, double step) {
+  const VecQ a = configuration(from), b = configuration(to);
+  Path out;
+  {
+    nb::gil_scoped_release release;
+    Space(checker, projection).walk(a, b, step, out);
+  }
+  return to_numpy(out);   // (0, 7) when no step was taken
+}
+
+nb::tuple shortcut_path(const Checker& checker, bool projection, const Array& path_array, Random& random,
+                        double step, int attempts, int max_failures, double time_limit) {
+  Path path = rcm::py::path(path_array);
+  ShortcutStats stats;
+  {
+    nb::gil_scoped_release release;
+    path = shortcut(Space(checker, projection), std::move(path), random, step,
+                    {attempts, max_failures, time_limit}, &stats);
+  }
+  return nb::make_tuple(to_numpy(path), stats.attempts, stats.gains);
+}
+
+Out densify_path(const Checker& checker, bool projection, const Array& path_array, double max_gap) {
+  const Path path = rcm::py::path(path_array);
+  if (!(max_gap > 0.0)) throw std::invalid_argument("max_gap must be positive");
+  Path dense;
+  {
+    nb::gil_scoped_release release;
+    dense = densify(Space(checker, projection), path, max_gap);
+  }
+  return to_numpy(dense);
+}
+
+nb::tuple timing(const Checker& checker, const Array& path_array, const Array& velocity, const Array& acceleration,
+                 double period, double tip_speed, double tip_acceleration, const Checker* through_port,
+                 const std::optional<Array>& anchor, const std::optional<Array>& axis, double threshold) {
+  const Path path = rcm::py::path(path_array);
+  const TimingLimits limits{configuration(velocity, "velocity_limit"), configuration(acceleration, "acceleration_limit"),
+                            period, tip_speed, tip_acceleration};
+  if (!(period > 0.0) || !(limits.velocity.array() > 0.0).all() || !(limits.acceleration.array() > 0.0).all())
+    throw std::invalid_argument("period and the velocity / acceleration limits must be positive");
+  std::optional<LineChecker> line;
+  if (through_port) {
+    if (!anchor || !axis) throw std::invalid_argument("a line's timing needs its anchor and axis");
+    line.emplace(LineChecker{checker, *through_port, vec3(*anchor, "anchor"), vec3(*axis, "axis"), threshold});
+  }
+  Trajectory trajectory;
+  {
+    nb::gil_scoped_release release;
+    const EdgeTest edge_ok = [&](const VecQ& a, const VecQ& b) {
+      return (line ? line->check_edge(a, b) : checker.check_edge(a, b)).ok();
+    };
+    trajectory = time_parameterize(checker.model(), path, limits, edge_ok);
+  }
+  return nb::make_tuple(to_numpy(trajectory.times, {trajectory.times.size()}), to_numpy(trajectory.positions),
+                        to_numpy(trajectory.velocities));
+}
+
+double rcm_error(const Checker& checker, const Array& path_array, const Array& point, const Array& weights,
+                 double resolution) {
+  const Path path = rcm::py::path(path_array);
+  const Vec3 p = vec3(point, "point");
+  const VecQ w = configuration(weights, "weights");
+  if (!(resolution > 0.0)) throw std::invalid_argument("resolution must be positive");
+  nb::gil_scoped_release release;
+  return max_rcm_error(checker.model(), path, p, w, resolution);
+}
+
+nb::tuple line(const Checker& on_axis, const Checker& through_port, const Array& q, const Array& anchor,
+               const Array& axis, double s_from, double s_to, double step, double threshold, double tolerance,
+               int iterations) {
+  const LineChecker checker{on_axis, through_port, vec3(anchor, "anchor"), vec3(axis, "axis"), threshold};
+  const VecQ start = configuration(q);
+  if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
+  Line result;
+  {
+    nb::gil_scoped_release release;
+    result = insertion_line(checker, start, s_from, s_to, step, tolerance, iterations);
+  }
+  return nb::make_tuple(to_numpy(result.path), static_cast<int>(result.failure), result.failed_step,
+                        to_numpy(result.failed_q), result.residual);
+}
+
+}  // namespace
+
+void bind_planning(nb::module_& m) {
+  nb::class_<Random>(m, "Random", "The kernel's generator (xoshiro256**); seed 0 = nondeterministic.")
+      .def(nb::init<uint64_t>(), "seed"_a)
+      .def("uniform", [](Random& r) { return r.uniform(); });
+  nb::register_exception_translator([](const std::exception_ptr& p, void*) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const TimingError& e) {
+      PyErr_SetString(PyExc_RuntimeError, e.what());
+    }
+  });
+  m.def("search", &search, "checker"_a, "planner"_a, "start"_a, "goal"_a, "goal_tolerance"_a, "max_iterations"_a,
+        "time_limit"_a, "step"_a, "projection"_a, "random"_a, "goal_bias"_a = 0.7, "extend_fraction"_a = 0.05,
+        "neighbourhood_radius"_a = 0.03);
+  m.def("walk", &walk, "checker"_a, "projection"_a, "q_from"_a, "q_to"_a, "step"_a);
+  m.def("shortcut", &shortcut_path, "checker"_a, "projection"_a, "path"_a, "random"_a, "step"_a, "attempts"_a,
+        "max_failures"_a, "time_limit"_a);
+  m.def("densify", &densify_path, "checker"_a, "projection"_a, "path"_a, "max_gap"_a);
+  m.def("time_parameterize", &timing, "checker"_a, "path"_a, "velocity_limit"_a, "acceleration_limit"_a,
+        "period"_a, "tip_speed"_a = 0.0, "tip_acceleration"_a = 0.05, "through_port"_a = nb::none(),
+        "anchor"_a = nb::none(), "axis"_a = nb::none(), "threshold"_a = 0.0);
+  m.def("max_rcm_error", &rcm_error, "checker"_a, "path"_a, "point"_a, "weights"_a, "resolution"_a);
+  m.def("insertion_line", &line, "on_axis"_a, "through_port"_a, "q"_a, "anchor"_a, "axis"_a, "s_from"_a,
+        "s_to"_a, "step"_a, "threshold"_a, "tolerance"_a, "iterations"_a);
+}
 
 }  // namespace rcm::py
