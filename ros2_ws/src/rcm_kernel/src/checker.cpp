@@ -96,10 +96,10 @@ double Checker::pair_distance(const Pair& pair, const Kinematics& kin) const {
                              : capsule_shape(first, shapes_[pair.second]);
 }
 
-double Checker::pair_bound(const Pair& pair, const Kinematics& kin) const {
+bool Checker::pair_apart(const Pair& pair, const Kinematics& kin, double clearance) const {
   const PlacedCapsule& first = kin.capsules[pair.first];
-  return pair.self_collision ? capsule_capsule_bound(first, kin.capsules[pair.second])
-                             : capsule_shape_bound(first, shapes_[pair.second]);
+  return pair.self_collision ? capsules_apart(first, kin.capsules[pair.second], clearance)
+                             : capsule_shape_bound(first, shapes_[pair.second]) >= clearance;
 }
 
 void Checker::measure(const VecQ& q, double* values, double* margins) const {
@@ -125,7 +125,7 @@ bool Checker::margins_ok(const VecQ& q) const {
     }
   }
   for (const Pair& pair : pairs_)
-    if (pair_bound(pair, kin) < 0.0 && pair_distance(pair, kin) < 0.0) return false;
+    if (!pair_apart(pair, kin, 0.0) && pair_distance(pair, kin) < 0.0) return false;
   return true;
 }
 
@@ -150,8 +150,8 @@ double Checker::certified_radius(const VecQ& q, const std::vector<double>& rates
   }
   for (const Pair& pair : pairs_) {
     const double rate = rates[k++];
-    const double bound = pair_bound(pair, kin);
-    if (bound >= 0.0 && bound / rate >= best) continue;   // its exact ratio is no smaller
+    if (best < std::numeric_limits<double>::infinity() && pair_apart(pair, kin, best * rate))
+      continue;   // its exact margin / rate is no smaller than best
     const double distance = pair_distance(pair, kin);
     if (distance < 0.0) return -1.0;
     best = std::min(best, distance / rate);

@@ -75,7 +75,8 @@ class Checker {
   Tool tool_state(const Kinematics& kin) const;
   void evaluate_row(const Row& row, const Tool& tool, double& value, double& margin) const;
   double pair_distance(const Pair& pair, const Kinematics& kin) const;
-  double pair_bound(const Pair& pair, const Kinematics& kin) const;
+  // Whether the pair's distance is certainly >= clearance (from cheap lower bounds).
+  bool pair_apart(const Pair& pair, const Kinematics& kin, double clearance) const;
   // min over checks of margin / rate at q (rates: one per check), or -1 if a margin is negative.
   // Pairs whose lower bound cannot lower that minimum are not evaluated exactly.
   double certified_radius(const VecQ& q, const std::vector<double>& rates) const;

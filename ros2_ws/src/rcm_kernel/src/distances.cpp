@@ -186,12 +186,16 @@ double capsule_shape(const PlacedCapsule& capsule, const Shape& shape) {
   return 0.0;
 }
 
-double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& second) {
-  return (first.centre - second.centre).norm() - first.half_length - second.half_length -
-         first.radius - second.radius;
+bool capsules_apart(const PlacedCapsule& first, const PlacedCapsule& second, double clearance) {
+  const double reach = first.half_length + second.half_length + first.radius + second.radius + clearance;
+  return reach <= 0.0 || (first.centre - second.centre).squaredNorm() >= reach * reach;
 }
 
 double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape) {
+  if (shape.kind == ShapeKind::box) {   // the capsule's centre from the box, less its reach
+    const Vec3 local = shape.pose.rotation.transpose() * (capsule.centre - shape.pose.translation);
+    return (local.cwiseAbs() - shape.sizes).cwiseMax(0.0).norm() - capsule.half_length - capsule.radius;
+  }
   const double spheres = (capsule.centre - shape.pose.translation).norm() - capsule.half_length -
                          capsule.radius - shape.bounding_radius;
   if (shape.kind != ShapeKind::ellipsoid || spheres > 0.0) return spheres;
