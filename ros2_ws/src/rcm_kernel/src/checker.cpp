@@ -96,10 +96,10 @@ double Checker::pair_distance(const Pair& pair, const Kinematics& kin) const {
                              : capsule_shape(first, shapes_[pair.second]);
 }
 
-bool Checker::pair_apart(const Pair& pair, const Kinematics& kin, double clearance) const {
+double Checker::pair_bound(const Pair& pair, const Kinematics& kin) const {
   const PlacedCapsule& first = kin.capsules[pair.first];
-  return pair.self_collision ? capsules_apart(first, kin.capsules[pair.second], clearance)
-                             : capsule_shape_bound(first, shapes_[pair.second]) >= clearance;
+  return pair.self_collision ? capsule_capsule_bound(first, kin.capsules[pair.second])
+                             : capsule_shape_bound(first, shapes_[pair.second]);
 }
 
 void Checker::measure(const VecQ& q, double* values, double* margins) const {
@@ -125,7 +125,7 @@ bool Checker::margins_ok(const VecQ& q) const {
     }
   }
   for (const Pair& pair : pairs_)
-    if (!pair_apart(pair, kin, 0.0) && pair_distance(pair, kin) < 0.0) return false;
+    if (pair_bound(pair, kin) < 0.0 && pair_distance(pair, kin) < 0.0) return false;
   return true;
 }
 
@@ -134,7 +134,8 @@ bool Checker::is_valid(const VecQ& q) const {
   return margins_ok(q);
 }
 
-double Checker::certified_radius(const VecQ& q, const std::vector<double>& rates) const {
+double Checker::certified_radius(const VecQ& q, double s, const std::vector<double>& rates,
+                                 PairMemory& memory) const {
   Kinematics kin;
   kin.update(model_, q, !pairs_.empty());
   double best = std::numeric_limits<double>::infinity();
@@ -148,13 +149,19 @@ double Checker::certified_radius(const VecQ& q, const std::vector<double>& rates
       best = std::min(best, margin / rates[k++]);
     }
   }
-  for (const Pair& pair : pairs_) {
+  for (size_t p = 0; p < pairs_.size(); ++p) {
     const double rate = rates[k++];
-    if (best < std::numeric_limits<double>::infinity() && pair_apart(pair, kin, best * rate))
-      continue;   // its exact margin / rate is no smaller than best
-    const double distance = pair_distance(pair, kin);
-    if (distance < 0.0) return -1.0;
-    best = std::min(best, distance / rate);
+    // A pair no closer than best * rate has margin / rate >= best: it cannot lower the minimum.
+    const double clearance = best * rate;
+    if (memory.lower[p] - rate * std::abs(s - memory.at[p]) >= clearance) continue;
+    double distance = pair_bound(pairs_[p], kin);
+    if (distance < clearance) {
+      distance = pair_distance(pairs_[p], kin);
+      if (distance < 0.0) return -1.0;
+      best = std::min(best, distance / rate);
+    }
+    memory.lower[p] = distance;
+    memory.at[p] = s;
   }
   return best;
 }

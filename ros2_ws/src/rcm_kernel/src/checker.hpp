@@ -75,11 +75,16 @@ class Checker {
   Tool tool_state(const Kinematics& kin) const;
   void evaluate_row(const Row& row, const Tool& tool, double& value, double& margin) const;
   double pair_distance(const Pair& pair, const Kinematics& kin) const;
-  // Whether the pair's distance is certainly >= clearance (from cheap lower bounds).
-  bool pair_apart(const Pair& pair, const Kinematics& kin, double clearance) const;
-  // min over checks of margin / rate at q (rates: one per check), or -1 if a margin is negative.
-  // Pairs whose lower bound cannot lower that minimum are not evaluated exactly.
-  double certified_radius(const VecQ& q, const std::vector<double>& rates) const;
+  double pair_bound(const Pair& pair, const Kinematics& kin) const;   // cheap lower bound
+  // Lower bounds of the pairs' distances met along one edge: at fraction at[k], pair k was at
+  // least lower[k] away; it changes by at most its rate per unit fraction (the motion bound).
+  struct PairMemory {
+    std::vector<double> lower, at;
+  };
+  // min over checks of margin / rate at fraction s (q = q0 + s delta; rates: one per check), or -1
+  // if a margin is negative. A pair whose remembered or cheap lower bound cannot lower that minimum
+  // is not evaluated exactly: the minimum is the exact one all the same.
+  double certified_radius(const VecQ& q, double s, const std::vector<double>& rates, PairMemory& memory) const;
   bool margins_ok(const VecQ& q) const;
   EdgeResult explain_stall(const VecQ& q0, const VecQ& delta, double stalled_at, int samples) const;
 

@@ -186,9 +186,9 @@ double capsule_shape(const PlacedCapsule& capsule, const Shape& shape) {
   return 0.0;
 }
 
-bool capsules_apart(const PlacedCapsule& first, const PlacedCapsule& second, double clearance) {
-  const double reach = first.half_length + second.half_length + first.radius + second.radius + clearance;
-  return reach <= 0.0 || (first.centre - second.centre).squaredNorm() >= reach * reach;
+double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& second) {
+  return (first.centre - second.centre).norm() - first.half_length - second.half_length -
+         first.radius - second.radius;
 }
 
 double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape) {

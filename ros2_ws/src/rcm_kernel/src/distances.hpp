@@ -36,8 +36,7 @@ double capsule_shape(const PlacedCapsule& capsule, const Shape& shape);
 // Lower bounds of the same distances: from bounding spheres, for a box from the capsule's centre,
 // for an ellipsoid also from its unit-sphere frame (distances shrink at most by its smallest
 // semi-axis there).
+double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& second);
 double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape);
-// Whether two capsules are certainly at least `clearance` apart (bounding spheres, no square root).
-bool capsules_apart(const PlacedCapsule& first, const PlacedCapsule& second, double clearance);
 
 }  // namespace rcm

@@ -2,6 +2,7 @@
 // a sample with margin m certifies every configuration within m / rate of it along the edge.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "checker.hpp"
 
@@ -21,9 +22,11 @@ EdgeResult Checker::check_edge(const VecQ& q0, const VecQ& q1) const {
   for (const Row& row : rows_) rates.push_back(std::max(row.weights.dot(magnitude), 1e-300));
   for (const Pair& pair : pairs_) rates.push_back(std::max(pair.weights.dot(magnitude), 1e-300));
   int samples = 0;
+  PairMemory memory{std::vector<double>(pairs_.size(), -std::numeric_limits<double>::infinity()),
+                    std::vector<double>(pairs_.size(), 0.0)};
   auto radius_at = [&](double s) {
     ++samples;
-    return certified_radius(q0 + s * delta, rates);
+    return certified_radius(q0 + s * delta, s, rates, memory);
   };
   // Balls around samples must chain from 0 to 1. Each new sample is placed one expected radius
   // past the covered part, so that its own ball reaches back; if it does not, a sample at the
