@@ -1,5 +1,6 @@
-"""The compiled kernel (rcm_kernel via core.native) against the Python reference: every check row and
-collision pair, the certified edge check, projection and the tip tracker, bad input, threads."""
+"""The compiled kernel (rcm_kernel via core.native) against the Python reference: every check row
+and collision pair, the certified edge check, projection and the tip tracker, bad input, threads."""
+
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
@@ -9,42 +10,70 @@ import pinocchio as pin
 import pytest
 import rcm_kernel
 
-from rcm_planner.core import CheckSettings, RobotModel, ValidityChecker, load_problem, project_to_rcm
+from rcm_planner.core import (
+    CheckSettings,
+    RobotModel,
+    ValidityChecker,
+    load_problem,
+    project_to_rcm,
+)
 from rcm_planner.core.check_rows import ROW_KINDS
 from rcm_planner.core.ik import track_tip
 from rcm_planner.core.native import NativeChecker
 from rcm_planner.core.obstacles import parse_obstacles
 
-CONFIGURATIONS = 10_000   # per scene
-EDGES = 1_000             # per scene
-BOUNDARY = 1e-6           # verdicts are compared where |margin| exceeds this
-CLOSED_FORM = 1e-9        # m or rad: margins evaluated in closed form
-ITERATIVE = 1e-7          # m: distances the reference finds by iteration, against a converged coal
-# coal finds box and ellipsoid distances by GJK; its default tolerance (1e-6) leaves the reference's
-# own values this far off the converged ones (measured: 2.2e-6 at most over 27,000 ellipsoid
-# pairs); their verdicts are compared outside it.
+CONFIGURATIONS = 10_000  # per scene
+EDGES = 1_000  # per scene
+BOUNDARY = 1e-6  # verdicts are compared where |margin| exceeds this
+CLOSED_FORM = 1e-9  # m or rad: margins evaluated in closed form
+ITERATIVE = 1e-7  # m: distances the reference finds by iteration, against a converged coal
+# coal finds box and ellipsoid distances by GJK; its default tolerance (1e-6) leaves the
+# reference's own values this far off the converged ones (measured: 2.2e-6 at most over 27,000
+# ellipsoid pairs); their verdicts are compared outside it.
 COAL_GJK = 5e-6
 GJK_KINDS = ("box", "ellipsoid")
 
 ROBOT = RobotModel()
-EVERY_KIND = parse_obstacles([   # every shape kind near the arm's working volume
-    {"name": "ball", "type": "sphere", "center": [0.45, 0.25, 0.75], "radius": 0.08},
-    {"name": "crate", "type": "box", "center": [0.55, -0.1, 0.35], "size": [0.2, 0.3, 0.25],
-     "rpy": [0.3, -0.2, 0.7]},
-    {"name": "pole", "type": "capsule", "a": [0.2, 0.5, 0.2], "b": [0.4, 0.45, 0.9], "radius": 0.04},
-    {"name": "drum", "type": "ellipsoid", "center": [0.3, -0.35, 0.7], "radii": [0.12, 0.08, 0.15],
-     "rpy": [0.5, 0.1, -0.4]},
-])
+EVERY_KIND = parse_obstacles(
+    [  # every shape kind near the arm's working volume
+        {"name": "ball", "type": "sphere", "center": [0.45, 0.25, 0.75], "radius": 0.08},
+        {
+            "name": "crate",
+            "type": "box",
+            "center": [0.55, -0.1, 0.35],
+            "size": [0.2, 0.3, 0.25],
+            "rpy": [0.3, -0.2, 0.7],
+        },
+        {
+            "name": "pole",
+            "type": "capsule",
+            "a": [0.2, 0.5, 0.2],
+            "b": [0.4, 0.45, 0.9],
+            "radius": 0.04,
+        },
+        {
+            "name": "drum",
+            "type": "ellipsoid",
+            "center": [0.3, -0.35, 0.7],
+            "radii": [0.12, 0.08, 0.15],
+            "rpy": [0.5, 0.1, -0.4],
+        },
+    ]
+)
 
 
 def scene_checker(name: str) -> ValidityChecker:
-    problem_name, needle = {"strict": ("seed_strict", "through_port"),
-                            "patient": ("seed_patient", "through_port"),
-                            "patient_outside": ("seed_patient", "outside"),
-                            "every_kind": ("seed_strict", "through_port")}[name]
+    problem_name, needle = {
+        "strict": ("seed_strict", "through_port"),
+        "patient": ("seed_patient", "through_port"),
+        "patient_outside": ("seed_patient", "outside"),
+        "every_kind": ("seed_strict", "through_port"),
+    }[name]
     problem = load_problem(problem_name)
     obstacles = EVERY_KIND if name == "every_kind" else problem.obstacles
-    return ValidityChecker(ROBOT, problem.constraint, replace(problem.checks, needle=needle), obstacles)
+    return ValidityChecker(
+        ROBOT, problem.constraint, replace(problem.checks, needle=needle), obstacles
+    )
 
 
 SCENES = ("strict", "patient", "patient_outside", "every_kind")
@@ -64,15 +93,20 @@ def sample_configurations(checker, native, problem, count, rng):
     uniform = rng.uniform(lower, upper, size=(third, 7))
     manifold = []
     while len(manifold) < third:
-        projected = native.project(np.clip(problem.start + rng.normal(scale=0.5, size=7), lower, upper))
+        projected = native.project(
+            np.clip(problem.start + rng.normal(scale=0.5, size=7), lower, upper)
+        )
         if projected.converged:
             manifold.append(np.clip(projected.q + rng.normal(scale=0.004, size=7), lower, upper))
     near, attempts = [], 0
     rows = len(checker.rows)
     while len(near) < count - 2 * third:
         attempts += 1
-        q = rng.uniform(lower, upper) if attempts % 2 else np.clip(
-            manifold[attempts % third] + rng.normal(scale=0.3, size=7), lower, upper)
+        q = (
+            rng.uniform(lower, upper)
+            if attempts % 2
+            else np.clip(manifold[attempts % third] + rng.normal(scale=0.3, size=7), lower, upper)
+        )
         margins = native.measure(q)[1][rows:]
         if margins.size == 0 or margins.min() < 0.05:
             near.append(q)
@@ -80,7 +114,8 @@ def sample_configurations(checker, native, problem, count, rng):
 
 
 def converged_coal_distance(checker, pair, q):
-    """The capsule-obstacle distance from coal with a tight GJK tolerance (the iterative reference)."""
+    """The capsule-obstacle distance from coal with a tight GJK tolerance (the iterative
+    reference)."""
     data = ROBOT.model.createData()
     pin.forwardKinematics(ROBOT.model, data, q)
     capsule = ROBOT.capsules[pair.first]
@@ -88,8 +123,14 @@ def converged_coal_distance(checker, pair, q):
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     request.gjk_tolerance = 1e-9
     placement = data.oMi[capsule.joint] * capsule.placement
-    return coal.distance(coal.Capsule(capsule.radius, 2 * capsule.half_length), placement, geometry, pose,
-                         request, result)
+    return coal.distance(
+        coal.Capsule(capsule.radius, 2 * capsule.half_length),
+        placement,
+        geometry,
+        pose,
+        request,
+        result,
+    )
 
 
 def test_row_table_is_the_kernels():
@@ -101,8 +142,13 @@ def test_every_row_and_pair_matches_the_reference(scene):
     rng = np.random.default_rng(7)
     qs = sample_configurations(checker, native, problem, CONFIGURATIONS, rng)
     rows = len(checker.rows)
-    gjk = np.array([False] * rows + [p.kind == "obstacles" and checker.obstacles[p.second].kind in GJK_KINDS
-                                     for p in checker.pairs])
+    gjk = np.array(
+        [False] * rows
+        + [
+            p.kind == "obstacles" and checker.obstacles[p.second].kind in GJK_KINDS
+            for p in checker.pairs
+        ]
+    )
     boundary = np.where(gjk, COAL_GJK, BOUNDARY)
     scratch = checker._scratch()
     compared = {"rows": 0, "pairs": 0, "gjk_pairs": 0, "verdicts": 0}
@@ -133,8 +179,8 @@ def test_every_row_and_pair_matches_the_reference(scene):
 
 
 def sample_edges(native, problem, count, rng):
-    """Short edges from valid projected configurations to projected ones (on the manifold) or to ones
-    pushed off it by about the RCM tolerance, and short edges anywhere in the joint box."""
+    """Short edges from valid projected configurations to projected ones (on the manifold) or to
+    ones pushed off it by about the RCM tolerance, and short edges anywhere in the joint box."""
     lower, upper = ROBOT.lower, ROBOT.upper
     edges = []
     while len(edges) < count:
@@ -152,7 +198,7 @@ def sample_edges(native, problem, count, rng):
             if not projected.converged:
                 continue
             q1 = projected.q
-        elif kind == 1:   # pushed off the manifold by about the tolerance
+        elif kind == 1:  # pushed off the manifold by about the tolerance
             q1 = np.clip(q1 + rng.normal(scale=0.02, size=7), lower, upper)
         else:
             q0 = rng.uniform(lower, upper)
@@ -166,15 +212,22 @@ def test_certified_edges_match_the_reference(scene):
     outcomes = {"ok": 0, "failed": 0, "same_samples": 0}
     for q0, q1 in sample_edges(native, problem, EDGES, rng):
         reference, kernel = checker.check_edge(q0, q1), native.check_edge(q0, q1)
-        assert kernel.ok == reference.ok, (q0.tolist(), q1.tolist(), reference.reason, kernel.reason)
+        assert kernel.ok == reference.ok, (
+            q0.tolist(),
+            q1.tolist(),
+            reference.reason,
+            kernel.reason,
+        )
         assert kernel.reason.split(":")[0] == reference.reason.split(":")[0]
         outcomes["ok" if kernel.ok else "failed"] += 1
         outcomes["same_samples"] += kernel.samples == reference.samples
-        if not kernel.ok:   # where it stopped: the same up to coal's GJK error (ellipsoid pairs)
+        if not kernel.ok:  # where it stopped: the same up to coal's GJK error (ellipsoid pairs)
             assert abs(kernel.fraction - reference.fraction) < 1e-3
             names = [f.name for f in kernel.failure.failures]
-            assert names == [f.name for f in reference.failure.failures] or kernel.fraction != \
-                reference.fraction
+            assert (
+                names == [f.name for f in reference.failure.failures]
+                or kernel.fraction != reference.fraction
+            )
     assert outcomes["ok"] > 0.1 * EDGES and outcomes["failed"] > 0.1 * EDGES, outcomes
     assert outcomes["same_samples"] >= 0.99 * EDGES, outcomes
     print(checker.settings.needle, outcomes)
@@ -188,10 +241,13 @@ def test_nodes_only_edges_and_joint_limits_match():
         native = NativeChecker.from_checker(checker)
         for _ in range(200):
             q0 = problem.start + rng.normal(scale=0.3, size=7)
-            q1 = q0 + rng.normal(scale=0.3, size=7)   # some beyond the joint limits
+            q1 = q0 + rng.normal(scale=0.3, size=7)  # some beyond the joint limits
             reference, kernel = checker.check_edge(q0, q1), native.check_edge(q0, q1)
-            assert (kernel.ok, kernel.reason, kernel.samples) == (reference.ok, reference.reason,
-                                                                  reference.samples)
+            assert (kernel.ok, kernel.reason, kernel.samples) == (
+                reference.ok,
+                reference.reason,
+                reference.samples,
+            )
 
 
 def test_projection_and_tip_tracking_match_the_reference():
@@ -208,7 +264,10 @@ def test_projection_and_tip_tracking_match_the_reference():
         np.testing.assert_allclose(kernel.q, reference.q, rtol=0, atol=1e-9)
         residual, jacobian = native.rcm_residual_jacobian(q)
         from rcm_planner.core import rcm_residual_jacobian
-        expected_residual, expected_jacobian = rcm_residual_jacobian(data, q, problem.constraint.point)
+
+        expected_residual, expected_jacobian = rcm_residual_jacobian(
+            data, q, problem.constraint.point
+        )
         np.testing.assert_allclose(residual, expected_residual, rtol=0, atol=1e-12)
         np.testing.assert_allclose(jacobian, expected_jacobian, rtol=0, atol=1e-12)
     base, tip = data.tool(problem.start)
@@ -217,18 +276,23 @@ def test_projection_and_tip_tracking_match_the_reference():
         target = tip + rng.normal(scale=0.01, size=3)
         anchor = problem.constraint.point + rng.normal(scale=0.002, size=3)
         expected = track_tip(data, problem.start, target, anchor, tolerance=1e-9, iterations=20)
-        q, residual = native.track_tip(problem.start, target, anchor, tolerance=1e-9, iterations=20)
+        q, residual = native.track_tip(
+            problem.start, target, anchor, tolerance=1e-9, iterations=20
+        )
         np.testing.assert_allclose(q, expected[0], rtol=0, atol=1e-9)
         assert abs(residual - expected[1]) < 1e-9
     assert axis @ problem.constraint.outward_normal < 0
 
 
-@pytest.mark.parametrize("bad, message", [
-    (np.zeros(6), "a configuration has 7 joint angles, got shape (6,)"),
-    (np.zeros((2, 7)), "a configuration has 7 joint angles, got shape (2, 7)"),
-    ([0.0, np.nan, 0, 0, 0, 0, 0], "configuration must be finite, got [0.0, nan, 0.0"),
-    ([0.0, 0, 0, np.inf, 0, 0, 0], "configuration must be finite"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (np.zeros(6), "a configuration has 7 joint angles, got shape (6,)"),
+        (np.zeros((2, 7)), "a configuration has 7 joint angles, got shape (2, 7)"),
+        ([0.0, np.nan, 0, 0, 0, 0, 0], "configuration must be finite, got [0.0, nan, 0.0"),
+        ([0.0, 0, 0, np.inf, 0, 0, 0], "configuration must be finite"),
+    ],
+)
 def test_bad_configurations_are_the_references_value_errors(bad, message):
     checker = scene_checker("patient")
     native = NativeChecker.from_checker(checker)
@@ -236,8 +300,13 @@ def test_bad_configurations_are_the_references_value_errors(bad, message):
     with pytest.raises(ValueError) as reference:
         checker.is_valid(bad)
     assert message in str(reference.value)
-    for call in (lambda: native.is_valid(bad), lambda: native.measure(bad), lambda: native.project(bad),
-                 lambda: native.check_edge(good, bad), lambda: native.check_edge(bad, good)):
+    for call in (
+        lambda: native.is_valid(bad),
+        lambda: native.measure(bad),
+        lambda: native.project(bad),
+        lambda: native.check_edge(good, bad),
+        lambda: native.check_edge(bad, good),
+    ):
         with pytest.raises(ValueError) as kernel:
             call()
         assert str(kernel.value) == str(reference.value)
@@ -247,8 +316,11 @@ def test_bad_configurations_are_the_references_value_errors(bad, message):
 
 def test_the_compiled_side_checks_sizes_itself():
     native = NativeChecker.from_checker(scene_checker("strict")).native
-    for bad, text in ((np.zeros(6), "7 joint angles, got shape (6,)"), (np.full(7, np.nan), "finite"),
-                      (np.zeros((7, 1)), "got shape (7, 1)")):
+    for bad, text in (
+        (np.zeros(6), "7 joint angles, got shape (6,)"),
+        (np.full(7, np.nan), "finite"),
+        (np.zeros((7, 1)), "got shape (7, 1)"),
+    ):
         with pytest.raises(ValueError, match=text.replace("(", r"\(").replace(")", r"\)")):
             native.is_valid(bad)
         with pytest.raises(ValueError):
@@ -270,8 +342,11 @@ def test_concurrent_calls_give_the_same_answers():
     qs = np.array([q for edge in edges for q in edge])
 
     def work(_):
-        return ([native.check_edge(a, b).samples for a, b in edges], native.is_valid_many(qs).tolist(),
-                [native.project(q).q.tolist() for q in qs[:50]])
+        return (
+            [native.check_edge(a, b).samples for a, b in edges],
+            native.is_valid_many(qs).tolist(),
+            [native.project(q).q.tolist() for q in qs[:50]],
+        )
 
     sequential = work(0)
     with ThreadPoolExecutor(4) as pool:

@@ -1,13 +1,21 @@
-"""The kernel's planning loops and post-processing (core.native) re-verified by the Python reference:
-every planner's path certified edge by edge, trajectories within the limits and certified, durations
-near toppra's, the insertion line equal to the reference's."""
+"""The kernel's planning loops and post-processing (core.native) re-verified by the Python
+reference: every planner's path certified edge by edge, trajectories within the limits and
+certified, durations near toppra's, the insertion line equal to the reference's."""
+
 import math
 
 import numpy as np
 import pytest
 import rcm_kernel
 
-from rcm_planner.core import PLANNERS, PlannerSettings, RcmPlanner, RobotModel, ValidityChecker, load_problem
+from rcm_planner.core import (
+    PLANNERS,
+    PlannerSettings,
+    RcmPlanner,
+    RobotModel,
+    ValidityChecker,
+    load_problem,
+)
 from rcm_planner.core import native
 from rcm_planner.core.insertion import InsertionPlanner, _LineChecker
 from rcm_planner.core.ik import solve_tip_ik
@@ -34,7 +42,9 @@ def problem(request):
 def assert_certified(checker, path, what):
     for k, (q0, q1) in enumerate(zip(path[:-1], path[1:])):
         report = checker.check_edge(q0, q1)
-        assert report.ok, f"{what}: edge {k}: {report.reason}: {report.failure and report.failure.message()}"
+        assert (
+            report.ok
+        ), f"{what}: edge {k}: {report.reason}: {report.failure and report.failure.message()}"
 
 
 def assert_within_limits(trajectory):
@@ -52,15 +62,30 @@ def test_every_planner_path_and_trajectory_is_certified_by_the_reference(problem
     problem, checker, kernel = problem
     planner_settings = dict(problem.planner_settings)
     for seed in (1, 2):
-        task = PlanningTask(start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance,
-                            max_iterations=problem.max_iterations, time_limit=5.0, seed=seed)
-        plan = native.plan_path(kernel, name, task, planner_settings, velocity_limit=VELOCITY,
-                                acceleration_limit=ACCELERATION, period=PERIOD)
+        task = PlanningTask(
+            start=problem.start,
+            goal=problem.goal,
+            goal_tolerance=problem.goal_tolerance,
+            max_iterations=problem.max_iterations,
+            time_limit=5.0,
+            seed=seed,
+        )
+        plan = native.plan_path(
+            kernel,
+            name,
+            task,
+            planner_settings,
+            velocity_limit=VELOCITY,
+            acceleration_limit=ACCELERATION,
+            period=PERIOD,
+        )
         search = plan.search
         assert search.solved, (name, seed, search.stopped_by)
         assert search.first_solution_iteration >= 0 and search.time_to_first_solution >= 0
         if name in ("rrt_star", "informed_rrt_star"):
-            assert search.iterations == max(problem.max_iterations, search.first_solution_iteration)
+            assert search.iterations == max(
+                problem.max_iterations, search.first_solution_iteration
+            )
         np.testing.assert_array_equal(search.path[0], problem.start)
         assert np.linalg.norm(search.path[-1] - problem.goal) <= problem.goal_tolerance
         assert_certified(checker, search.path, f"{name} search")
@@ -73,38 +98,60 @@ def test_every_planner_path_and_trajectory_is_certified_by_the_reference(problem
 
 def test_the_same_seed_gives_the_same_plan(problem):
     problem, _, kernel = problem
-    task = PlanningTask(start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=5)
-    first, second = (native.search(kernel, "rrt", task, problem.planner_settings) for _ in range(2))
+    task = PlanningTask(
+        start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=5
+    )
+    first, second = (
+        native.search(kernel, "rrt", task, problem.planner_settings) for _ in range(2)
+    )
     np.testing.assert_array_equal(first.path, second.path)
-    assert rcm_kernel.Random(7).uniform() == rcm_kernel.Random(7).uniform() != rcm_kernel.Random(8).uniform()
+    assert (
+        rcm_kernel.Random(7).uniform()
+        == rcm_kernel.Random(7).uniform()
+        != rcm_kernel.Random(8).uniform()
+    )
 
 
 def test_shortcut_and_densify_keep_every_edge_certified(problem):
     problem, checker, kernel = problem
-    task = PlanningTask(start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=3)
+    task = PlanningTask(
+        start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=3
+    )
     found = native.search(kernel, "rrt", task, problem.planner_settings)
     random = rcm_kernel.Random(3)
     for projection in (False, True):
-        shorter = native.shortcut(kernel, found.path, random, projection=projection, step=0.15, attempts=60)
-        assert native.max_rcm_error(kernel, shorter, problem.constraint.point) <= problem.constraint.tolerance
+        shorter = native.shortcut(
+            kernel, found.path, random, projection=projection, step=0.15, attempts=60
+        )
+        assert (
+            native.max_rcm_error(kernel, shorter, problem.constraint.point)
+            <= problem.constraint.tolerance
+        )
         assert_certified(checker, shorter, "shortcut")
-        assert np.sum(np.linalg.norm(np.diff(shorter, axis=0), axis=1)) <= \
-            np.sum(np.linalg.norm(np.diff(found.path, axis=0), axis=1)) + 1e-12
+        assert (
+            np.sum(np.linalg.norm(np.diff(shorter, axis=0), axis=1))
+            <= np.sum(np.linalg.norm(np.diff(found.path, axis=0), axis=1)) + 1e-12
+        )
         dense = native.densify(kernel, shorter, 0.05, projection=projection)
         assert_certified(checker, dense, "densify")
         # projected points move off the subdivision by a little
-        assert np.max(np.linalg.norm(np.diff(dense, axis=0), axis=1)) <= 0.05 * (1.01 if projection else 1 + 1e-9)
-        if not projection:   # the reference's densify is the same subdivision
+        assert np.max(np.linalg.norm(np.diff(dense, axis=0), axis=1)) <= 0.05 * (
+            1.01 if projection else 1 + 1e-9
+        )
+        if not projection:  # the reference's densify is the same subdivision
             reference = densify(ConstrainedSpace(checker, False), shorter, 0.05)
             np.testing.assert_allclose(dense, reference, rtol=0, atol=1e-12)
 
 
 def test_dense_rcm_error_and_walk_match_the_reference(problem):
     from rcm_planner.core.metrics import max_rcm_error
+
     problem, checker, kernel = problem
     path = np.array([problem.start, (problem.start + problem.goal) / 2 + 0.01, problem.goal])
     reference = max_rcm_error(ROBOT.create_data(), path, problem.constraint.point)
-    assert native.max_rcm_error(kernel, path, problem.constraint.point) == pytest.approx(reference, abs=1e-12)
+    assert native.max_rcm_error(kernel, path, problem.constraint.point) == pytest.approx(
+        reference, abs=1e-12
+    )
     space = ConstrainedSpace(checker, projection=True)
     walked = list(space.walk(problem.start, problem.goal, 0.15))
     kernel_walk = native.walk(kernel, problem.start, problem.goal, 0.15, projection=True)
@@ -114,12 +161,24 @@ def test_dense_rcm_error_and_walk_match_the_reference(problem):
 def test_durations_are_near_toppras(problem):
     problem, checker, kernel = problem
     for name in ("rrt_connect", "rrt"):
-        task = PlanningTask(start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=2)
-        plan = native.plan_path(kernel, name, task, problem.planner_settings, velocity_limit=VELOCITY,
-                                acceleration_limit=ACCELERATION, period=PERIOD)
-        path = native.densify(kernel, plan.search.path, SETTINGS.densify_gap, projection=name == "rrt_connect")
-        reference = time_parameterize(ConstrainedSpace(checker, name == "rrt_connect"), path, VELOCITY,
-                                      ACCELERATION, PERIOD)
+        task = PlanningTask(
+            start=problem.start, goal=problem.goal, goal_tolerance=problem.goal_tolerance, seed=2
+        )
+        plan = native.plan_path(
+            kernel,
+            name,
+            task,
+            problem.planner_settings,
+            velocity_limit=VELOCITY,
+            acceleration_limit=ACCELERATION,
+            period=PERIOD,
+        )
+        path = native.densify(
+            kernel, plan.search.path, SETTINGS.densify_gap, projection=name == "rrt_connect"
+        )
+        reference = time_parameterize(
+            ConstrainedSpace(checker, name == "rrt_connect"), path, VELOCITY, ACCELERATION, PERIOD
+        )
         kernel_trajectory = native.time_parameterize(kernel, path, VELOCITY, ACCELERATION, PERIOD)
         assert 0.8 * reference.duration <= kernel_trajectory.duration <= 1.3 * reference.duration
         assert_certified(checker, kernel_trajectory.positions, f"{name} timing")
@@ -130,45 +189,73 @@ def test_tip_speed_limit_is_kept():
     checker = ValidityChecker(ROBOT, problem.constraint, problem.checks)
     kernel = native.NativeChecker.from_checker(checker)
     path = native.densify(kernel, np.array([problem.start, problem.goal]), 0.05, projection=True)
-    trajectory = native.time_parameterize(kernel, path, VELOCITY, ACCELERATION, PERIOD, tip_speed=0.01,
-                                          tip_acceleration=0.02)
+    trajectory = native.time_parameterize(
+        kernel, path, VELOCITY, ACCELERATION, PERIOD, tip_speed=0.01, tip_acceleration=0.02
+    )
     data = ROBOT.create_data()
     tips = np.array([data.tool(q)[1] for q in trajectory.positions])
-    assert np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(trajectory.times)) <= 0.01 + 1e-9
+    assert (
+        np.max(np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(trajectory.times))
+        <= 0.01 + 1e-9
+    )
 
 
 def test_insertion_line_matches_the_reference():
     planner = RcmPlanner(SETTINGS)
     insertion = InsertionPlanner(planner)
     constraint = planner.default_constraint
-    checkers = {mode: planner.checker(constraint, mode) for mode in ("through_port", "outside", "on_axis")}
+    checkers = {
+        mode: planner.checker(constraint, mode) for mode in ("through_port", "outside", "on_axis")
+    }
     axis = -constraint.outward_normal
     approach, depth, step = SETTINGS.approach_distance, 0.03, SETTINGS.insertion_step
-    ik = solve_tip_ik(checkers["outside"], constraint.point - approach * axis, [planner.problem.home],
-                      np.random.default_rng(1), random_restarts=8)
+    ik = solve_tip_ik(
+        checkers["outside"],
+        constraint.point - approach * axis,
+        [planner.problem.home],
+        np.random.default_rng(1),
+        random_restarts=8,
+    )
     assert ik.q is not None, ik.reason
     reference = insertion._line(ik.q, constraint.point, axis, -approach, depth, checkers)
-    line = native.LineCheck(native.NativeChecker.from_checker(checkers["on_axis"]),
-                            native.NativeChecker.from_checker(checkers["through_port"]), constraint.point, axis,
-                            0.5 * step)
+    line = native.LineCheck(
+        native.NativeChecker.from_checker(checkers["on_axis"]),
+        native.NativeChecker.from_checker(checkers["through_port"]),
+        constraint.point,
+        axis,
+        0.5 * step,
+    )
     result = native.insertion_line(line, ik.q, -approach, depth, step)
     assert result.failure == "" and result.path.shape == reference.shape
     np.testing.assert_allclose(result.path, reference, rtol=0, atol=1e-9)
-    too_deep = native.insertion_line(line, ik.q, -approach, 0.4, step)   # the safety sphere ends it
+    too_deep = native.insertion_line(line, ik.q, -approach, 0.4, step)  # the safety sphere ends it
     assert too_deep.failure in ("configuration", "edge", "tracking") and too_deep.failed_step > 0
-    line_checker = _LineChecker(checkers["on_axis"], checkers["through_port"], lambda q: bool(
-        (ROBOT.create_data().tool(q)[1] - constraint.point) @ axis > 0.5 * step))
-    timed = native.time_parameterize(line, reference, VELOCITY, ACCELERATION, PERIOD,
-                                     tip_speed=SETTINGS.insertion_speed,
-                                     tip_acceleration=SETTINGS.insertion_acceleration)
+    line_checker = _LineChecker(
+        checkers["on_axis"],
+        checkers["through_port"],
+        lambda q: bool((ROBOT.create_data().tool(q)[1] - constraint.point) @ axis > 0.5 * step),
+    )
+    timed = native.time_parameterize(
+        line,
+        reference,
+        VELOCITY,
+        ACCELERATION,
+        PERIOD,
+        tip_speed=SETTINGS.insertion_speed,
+        tip_acceleration=SETTINGS.insertion_acceleration,
+    )
     for q0, q1 in zip(timed.positions[:-1], timed.positions[1:]):
         assert line_checker.check_edge(q0, q1).ok
-    assert math.isclose(timed.duration, (approach + depth) / SETTINGS.insertion_speed, rel_tol=0.25)
+    assert math.isclose(
+        timed.duration, (approach + depth) / SETTINGS.insertion_speed, rel_tol=0.25
+    )
 
 
 def test_planning_inputs_are_checked():
     problem = load_problem("seed_strict")
-    kernel = native.NativeChecker.from_checker(ValidityChecker(ROBOT, problem.constraint, problem.checks))
+    kernel = native.NativeChecker.from_checker(
+        ValidityChecker(ROBOT, problem.constraint, problem.checks)
+    )
     task = PlanningTask(start=np.zeros(6), goal=problem.goal)
     with pytest.raises(ValueError, match=r"7 joint angles, got shape \(6,\)"):
         native.search(kernel, "rrt_connect", task)
@@ -179,4 +266,6 @@ def test_planning_inputs_are_checked():
     with pytest.raises(ValueError, match="finite"):
         native.time_parameterize(kernel, np.full((2, 7), np.nan), VELOCITY, ACCELERATION, PERIOD)
     with pytest.raises(ValueError):
-        rcm_kernel.time_parameterize(kernel.native, np.zeros((2, 7)), VELOCITY[:6], ACCELERATION, PERIOD)
+        rcm_kernel.time_parameterize(
+            kernel.native, np.zeros((2, 7)), VELOCITY[:6], ACCELERATION, PERIOD
+        )

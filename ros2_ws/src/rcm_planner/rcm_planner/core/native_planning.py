@@ -1,0 +1,287 @@
+"""The kernel's planning loops and post-processing behind the reference's interfaces (re-exported
+by core.native): search, walk, shortcut, densify, time_parameterize, max_rcm_error,
+insertion_line and plan_path (search + shortcut + densify + timing, as
+RcmPlanner.search_and_time). Checkers are core.native.NativeChecker objects (or a LineCheck of
+two); results are the reference's types."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import rcm_kernel
+
+from .metrics import DENSE_RESOLUTION
+from .planners import PLANNERS, PlanningTask, SearchResult
+from .postprocess import TimeParameterizationError, TimedTrajectory
+
+if TYPE_CHECKING:
+    from .native import NativeChecker
+
+
+@dataclass
+class NativeSearch(SearchResult):
+    """A SearchResult with the iteration of the first solution (-1 = none)."""
+
+    first_solution_iteration: int = -1
+
+
+def planner_step(name: str, task: PlanningTask, settings: dict) -> float:
+    """The planner's step [rad] as the reference's Planner chooses it."""
+    return task.step_size or float(settings.get("max_step", PLANNERS[name].default_step))
+
+
+def search(
+    checker: NativeChecker,
+    name: str,
+    task: PlanningTask,
+    settings: dict | None = None,
+    random: rcm_kernel.Random | None = None,
+) -> NativeSearch:
+    """PLANNERS[name](space, task, settings).solve() in the kernel. The seed planners go on past
+    max_iterations until their first solution or the time limit (the star planners then stop at
+    max(max_iterations, the first solution's iteration)). `random`: the request's generator."""
+    settings = dict(settings or {})
+    if name not in PLANNERS:
+        raise ValueError(f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}")
+    random = random or rcm_kernel.Random(task.seed)
+    found = rcm_kernel.search(
+        checker.native,
+        name,
+        checker.validated(task.start),
+        checker.validated(task.goal),
+        task.goal_tolerance,
+        task.max_iterations,
+        task.time_limit,
+        planner_step(name, task, settings),
+        bool(settings.get("projection", name == "rrt_connect")),
+        random,
+        float(settings.get("goal_bias", 0.7)),
+        float(settings.get("extend_fraction", 0.05)),
+        float(settings.get("neighbourhood_radius", 0.03)),
+    )
+    first = found["time_to_first_solution"]
+    return NativeSearch(
+        found["path"],
+        found["iterations"],
+        found["nodes"],
+        found["best_distance"],
+        first if first >= 0 else math.nan,
+        found["stopped_by"],
+        found["first_solution_iteration"],
+    )
+
+
+def walk(checker: NativeChecker, q_from, q_to, step: float, *, projection: bool) -> np.ndarray:
+    """ConstrainedSpace.walk's configurations, as an (n, 7) array."""
+    return rcm_kernel.walk(checker.native, projection, checker.validated(q_from), checker.validated(q_to), step)
+
+
+def shortcut(
+    checker: NativeChecker,
+    path,
+    random: rcm_kernel.Random,
+    *,
+    projection: bool,
+    step: float,
+    attempts: int,
+    max_failures: int = -1,
+    time_limit: float = math.inf,
+) -> np.ndarray:
+    """postprocess.shortcut in the kernel, with its budget: at most `attempts` tries,
+    `max_failures` in a row without a gain (-1 = twice the waypoints, as the reference) and
+    `time_limit` s."""
+    shorter, _, _ = _shortcut(checker, path, random, projection, step, attempts, max_failures,
+                              time_limit)
+    return shorter
+
+
+def _shortcut(checker, path, random, projection, step, attempts, max_failures, time_limit):
+    return rcm_kernel.shortcut(
+        checker.native,
+        projection,
+        _path(path),
+        random,
+        step,
+        attempts,
+        max_failures,
+        min(time_limit, 1e300),
+    )
+
+
+def densify(checker: NativeChecker, path, max_gap: float, *, projection: bool) -> np.ndarray:
+    return rcm_kernel.densify(checker.native, projection, _path(path), max_gap)
+
+
+@dataclass(frozen=True)
+class LineCheck:
+    """The insertion line's checks (insertion._LineChecker): through_port once the tip is more
+    than `threshold` m past `anchor` along `axis`, on_axis always."""
+
+    on_axis: NativeChecker
+    through_port: NativeChecker
+    anchor: np.ndarray
+    axis: np.ndarray
+    threshold: float
+
+
+def time_parameterize(
+    checker: NativeChecker | LineCheck,
+    path,
+    velocity_limit,
+    acceleration_limit,
+    period: float,
+    *,
+    tip_speed: float = 0.0,
+    tip_acceleration: float = 0.05,
+) -> TimedTrajectory:
+    """postprocess.time_parameterize in the kernel (its own TOPP-RA on the same clamped spline by
+    arc length, the same certification of the sampled edges and the same fallbacks)."""
+    line = checker if isinstance(checker, LineCheck) else None
+    first = line.on_axis if line else checker
+    try:
+        times, positions, velocities = rcm_kernel.time_parameterize(
+            first.native,
+            _path(path),
+            np.asarray(velocity_limit, dtype=float),
+            np.asarray(acceleration_limit, dtype=float),
+            period,
+            tip_speed,
+            tip_acceleration,
+            line.through_port.native if line else None,
+            as_point(line.anchor, "anchor") if line else None,
+            as_point(line.axis, "axis") if line else None,
+            line.threshold if line else 0.0,
+        )
+    except RuntimeError as error:
+        raise TimeParameterizationError(str(error)) from error
+    return TimedTrajectory(times, positions, velocities)
+
+
+def max_rcm_error(
+    checker: NativeChecker, path, point, resolution: float = DENSE_RESOLUTION
+) -> float:
+    """metrics.max_rcm_error in the kernel."""
+    weights = checker.robot.tool_motion_weights("segment")
+    return rcm_kernel.max_rcm_error(
+        checker.native, _path(path), as_point(point, "point"), weights, resolution
+    )
+
+
+LINE_FAILURES = {1: "tracking", 2: "configuration", 3: "edge"}
+
+
+@dataclass(frozen=True)
+class LineResult:
+    path: np.ndarray  # (n, 7): the start and every good configuration
+    failure: str = ""  # "", "tracking", "configuration" or "edge"
+    failed_step: int = 0  # 1-based step of the failure
+    failed_q: np.ndarray | None = None
+    residual: float = 0.0  # m, of a failed tracking
+
+
+def insertion_line(
+    line: LineCheck,
+    q,
+    s_from: float,
+    s_to: float,
+    step: float,
+    *,
+    tolerance: float = 1e-9,
+    iterations: int = 20,
+) -> LineResult:
+    """insertion._line's configurations (tip at anchor + s axis every `step` m, track_tip from the
+    last, each configuration and edge checked by the line's checks). A failure is reported by
+    where and what, for the caller's message (the reference's texts need its reports:
+    line.on_axis.checker / line.through_port.checker .check(failed_q))."""
+    path, failure, step_index, failed_q, residual = rcm_kernel.insertion_line(
+        line.on_axis.native,
+        line.through_port.native,
+        line.on_axis.validated(q),
+        as_point(line.anchor, "anchor"),
+        as_point(line.axis, "axis"),
+        s_from,
+        s_to,
+        step,
+        line.threshold,
+        tolerance,
+        iterations,
+    )
+    if not failure:
+        return LineResult(path)
+    return LineResult(path, LINE_FAILURES[failure], step_index, failed_q, residual)
+
+
+@dataclass(frozen=True)
+class PathPlan:
+    trajectory: TimedTrajectory
+    search: NativeSearch
+    phases: dict  # s spent in search / shortcut / densify / timing
+    shortcut_attempts: int
+
+
+def plan_path(
+    checker: NativeChecker,
+    name: str,
+    task: PlanningTask,
+    settings: dict,
+    *,
+    velocity_limit,
+    acceleration_limit,
+    period: float,
+    shortcut_attempts: int = 60,
+    densify_gap: float = 0.05,
+) -> PathPlan:
+    """RcmPlanner.search_and_time in the kernel: search, then shortcut on a budget that follows the
+    search (at most about the search's time, and no more once attempts stop shortening), densify,
+    time. Raises TimeParameterizationError; an unsolved search returns no trajectory (None)."""
+    projection = bool(settings.get("projection", name == "rrt_connect"))
+    random = rcm_kernel.Random(task.seed)
+    started = time.perf_counter()
+    found = search(checker, name, task, settings, random)
+    phases = {"search": time.perf_counter() - started}
+    if not found.solved:
+        return PathPlan(None, found, phases, 0)
+    step = planner_step(name, task, settings)
+    mark = time.perf_counter()
+    path, attempts, _ = _shortcut(
+        checker,
+        found.path,
+        random,
+        projection,
+        step,
+        shortcut_attempts,
+        -1,
+        max(phases["search"], SHORTCUT_MIN_TIME),
+    )
+    phases["shortcut"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    path = densify(checker, path, densify_gap, projection=projection)
+    phases["densify"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    trajectory = time_parameterize(checker, path, velocity_limit, acceleration_limit, period)
+    phases["timing"] = time.perf_counter() - mark
+    return PathPlan(trajectory, found, phases, attempts)
+
+
+SHORTCUT_MIN_TIME = 2e-4  # s: a search that solves in microseconds still gets a few attempts
+
+
+def _path(path) -> np.ndarray:
+    path = np.ascontiguousarray(path, dtype=float)
+    if path.ndim != 2 or path.shape[1] != 7 or len(path) == 0:
+        raise ValueError(
+            f"a path is an (n, 7) array of configurations with n >= 1, got shape {path.shape}"
+        )
+    if not np.all(np.isfinite(path)):
+        raise ValueError("path must be finite")
+    return path
+
+
+def as_point(value, name: str) -> np.ndarray:
+    point = np.asarray(value, dtype=float).reshape(-1)
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise ValueError(f"{name} must be 3 finite coordinates (m), got {point.tolist()}")
+    return point
