@@ -14,7 +14,8 @@ namespace rcm::py {
 
 using namespace nb::literals;
 
-void bind_planning(nb::module_& m);   // bindings_planning.cpp
+void bind_planning(nb::module_& m);     // bindings_planning.cpp
+void bind_benchmarks(nb::module_& m);   // bench_distances.cpp
 
 namespace {
 
@@ -211,4 +212,5 @@ NB_MODULE(_native, m) {
   bind_checks(m);
   bind_projection(m);
   bind_planning(m);
+  bind_benchmarks(m);
 }

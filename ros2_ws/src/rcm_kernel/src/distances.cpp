@@ -54,11 +54,13 @@ double segment_box(const Vec3& p0, const Vec3& d, const Vec3& h) {
 
 // Nearest point of the ellipsoid sum (y_i / r_i)^2 = 1 to x (local frame, x outside): y_i =
 // r_i^2 x_i / (r_i^2 + l) with l >= 0 the root of phi(l) = sum (r_i x_i / (r_i^2 + l))^2 = 1.
-// Newton on 1 / sqrt(phi) - 1 (linear in l for a sphere), kept inside a shrinking bracket.
-Vec3 ellipsoid_nearest(const Vec3& x, const Vec3& radii) {
+// Newton on 1 / sqrt(phi) - 1 (linear in l for a sphere), kept inside a shrinking bracket, from
+// `l` (the last root: along a segment it moves little).
+Vec3 ellipsoid_nearest(const Vec3& x, const Vec3& radii, double& l) {
   const Vec3 r2 = radii.cwiseProduct(radii);
   const Vec3 rx = radii.cwiseProduct(x);
-  double low = 0.0, high = rx.norm(), l = 0.0;
+  double low = 0.0, high = rx.norm();
+  if (!(l >= low && l <= high)) l = 0.0;
   for (int iteration = 0; iteration < 60; ++iteration) {
     const Vec3 shifted = r2 + Vec3::Constant(l);
     const Vec3 w = rx.cwiseQuotient(shifted);
@@ -80,13 +82,14 @@ Vec3 ellipsoid_nearest(const Vec3& x, const Vec3& radii) {
 // squared distance g(t) is convex and smooth outside: the zero of g'(t) = 2 (x - nearest) . d by
 // Illinois regula falsi (bracketing, superlinear).
 double segment_ellipsoid(const Vec3& p0, const Vec3& d, const Vec3& radii) {
+  double root = 0.0;
   auto slope = [&](double t) {
     const Vec3 x = p0 + t * d;
-    return (x - ellipsoid_nearest(x, radii)).dot(d);
+    return (x - ellipsoid_nearest(x, radii, root)).dot(d);
   };
   auto distance_at = [&](double t) {
     const Vec3 x = p0 + t * d;
-    return (x - ellipsoid_nearest(x, radii)).norm();
+    return (x - ellipsoid_nearest(x, radii, root)).norm();
   };
   double a = 0.0, fa = slope(a);
   if (fa >= 0.0) return distance_at(a);
@@ -94,8 +97,11 @@ double segment_ellipsoid(const Vec3& p0, const Vec3& d, const Vec3& radii) {
   if (fb <= 0.0) return distance_at(b);
   int side = 0;
   double t = a;
+  // The distance is stationary in t at the minimum: t to 1e-10 gives it to far below 1e-9 m.
   for (int iteration = 0; iteration < 100 && b - a > 1e-13; ++iteration) {
+    const double previous = t;
     t = (a * fb - b * fa) / (fb - fa);
+    if (std::abs(t - previous) < 1e-10) break;
     const double ft = slope(t);
     if (ft == 0.0) break;
     if ((ft < 0.0) == (fa < 0.0)) {
