@@ -136,7 +136,9 @@ nb::tuple line(const Checker& on_axis, const Checker& through_port, const Array&
 }  // namespace
 
 void bind_planning(nb::module_& m) {
-  nb::class_<Random>(m, "Random", "The kernel's generator (xoshiro256**); seed 0 = nondeterministic.")
+  nb::class_<Random>(m, "Random",
+                     "The kernel's generator (xoshiro256**); seed 0 = nondeterministic. One per "
+                     "request: not for sharing between threads.")
       .def(nb::init<uint64_t>(), "seed"_a)
       .def("uniform", [](Random& r) { return r.uniform(); });
   nb::register_exception_translator([](const std::exception_ptr& p, void*) {

@@ -1,5 +1,6 @@
 // The kernel's own random numbers: xoshiro256** seeded by splitmix64 from the request seed
-// (0 = from the operating system), deterministic per seed.
+// (0 = from the operating system), deterministic per seed. Mutable state: one per request (a
+// request's search and shortcut draw from the same one), never shared between threads.
 #pragma once
 
 #include <cmath>
