@@ -1,5 +1,6 @@
 """The compiled kernel (rcm_kernel via core.native) against the Python reference: every check row
-and collision pair, the certified edge check, projection and the tip tracker, bad input, threads."""
+and collision pair, the certified edge check, projection and the tip tracker, bad input,
+threads."""
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
@@ -10,13 +11,8 @@ import pinocchio as pin
 import pytest
 import rcm_kernel
 
-from rcm_planner.core import (
-    CheckSettings,
-    RobotModel,
-    ValidityChecker,
-    load_problem,
-    project_to_rcm,
-)
+from rcm_planner.core import (CheckSettings, RobotModel, ValidityChecker, load_problem,
+                              project_to_rcm, tool_geometry)
 from rcm_planner.core.check_rows import ROW_KINDS
 from rcm_planner.core.ik import track_tip
 from rcm_planner.core.native import NativeChecker
@@ -352,3 +348,35 @@ def test_concurrent_calls_give_the_same_answers():
     with ThreadPoolExecutor(4) as pool:
         for answer in pool.map(work, range(8)):
             assert answer == sequential
+
+
+def test_grazing_edges_and_joint_limits_give_the_references_statuses():
+    """An edge whose RCM error peaks just inside or just outside the tolerance (the certified steps
+    stall there: not certified, or a violation found by probing), and ends beyond the joint
+    limits."""
+    problem = load_problem("seed_strict")
+    strict = NativeChecker.from_checker(scene_checker("strict"))
+    data = ROBOT.create_data()
+    rng = np.random.default_rng(2)
+    reasons = set()
+    for _ in range(20):
+        q0, q1 = (strict.project(problem.start + rng.normal(scale=0.1, size=7)).q for _ in range(2))
+        point = problem.constraint.point
+        peak = max(tool_geometry(*data.tool(q0 + s * (q1 - q0)), point).rcm_distance
+                   for s in np.linspace(0.0, 1.0, 2001))
+        for offset in (2e-7, -2e-7):
+            constraint = replace(problem.constraint, tolerance=peak + offset)
+            settings = CheckSettings(orientation=False, safety_radius=False, self_collision=False)
+            checker = ValidityChecker(ROBOT, constraint, settings)
+            kernel = NativeChecker.from_checker(checker).check_edge(q0, q1)
+            reference = checker.check_edge(q0, q1)
+            assert (kernel.ok, kernel.reason, kernel.samples) == (reference.ok, reference.reason,
+                                                                  reference.samples)
+            reasons.add(reference.reason.split(":")[0])
+    assert {"edge not certified", "check failed on the edge"} <= reasons, reasons
+    beyond = problem.start.copy()
+    beyond[3] = ROBOT.upper[3] + 0.1
+    for q0, q1 in ((problem.start, beyond), (beyond, problem.start)):
+        reference, kernel = scene_checker("strict").check_edge(q0, q1), strict.check_edge(q0, q1)
+        assert kernel.reason == reference.reason == "joint limits"
+        assert kernel.failure.message() == reference.failure.message()

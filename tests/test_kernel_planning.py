@@ -3,6 +3,7 @@ reference: every planner's path certified edge by edge, trajectories within the 
 certified, durations near toppra's, the insertion line equal to the reference's."""
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -269,3 +270,19 @@ def test_planning_inputs_are_checked():
         rcm_kernel.time_parameterize(
             kernel.native, np.zeros((2, 7)), VELOCITY[:6], ACCELERATION, PERIOD
         )
+
+
+def test_concurrent_searches_give_the_same_paths():
+    problem = load_problem("seed_patient")
+    checker = ValidityChecker(ROBOT, problem.constraint, problem.checks, problem.obstacles)
+    kernel = native.NativeChecker.from_checker(checker)
+
+    def plan(seed):
+        task = PlanningTask(start=problem.start, goal=problem.goal,
+                            goal_tolerance=problem.goal_tolerance, seed=seed)
+        return {name: native.search(kernel, name, task).path.tolist()
+                for name in ("rrt_connect", "rrt")}
+
+    sequential = [plan(seed) for seed in range(1, 5)]
+    with ThreadPoolExecutor(4) as pool:
+        assert list(pool.map(plan, range(1, 5))) == sequential
