@@ -360,7 +360,8 @@ def test_grazing_edges_and_joint_limits_give_the_references_statuses():
     rng = np.random.default_rng(2)
     reasons = set()
     for _ in range(20):
-        q0, q1 = (strict.project(problem.start + rng.normal(scale=0.1, size=7)).q for _ in range(2))
+        q0, q1 = (strict.project(problem.start + rng.normal(scale=0.1, size=7)).q
+                  for _ in range(2))
         point = problem.constraint.point
         peak = max(tool_geometry(*data.tool(q0 + s * (q1 - q0)), point).rcm_distance
                    for s in np.linspace(0.0, 1.0, 2001))
