@@ -286,3 +286,23 @@ def test_concurrent_searches_give_the_same_paths():
     sequential = [plan(seed) for seed in range(1, 5)]
     with ThreadPoolExecutor(4) as pool:
         assert list(pool.map(plan, range(1, 5))) == sequential
+
+
+@pytest.mark.parametrize("call", [
+    lambda k, p: rcm_kernel.walk(k, True, p.start, p.goal, math.nan),
+    lambda k, p: rcm_kernel.densify(k, True, np.array([p.start, p.goal]), 1e-300),
+    lambda k, p: rcm_kernel.max_rcm_error(k, np.array([p.start]), np.zeros(3), np.ones(7), 0.0),
+    lambda k, p: rcm_kernel.insertion_line(k, k, p.start, np.zeros(3), np.array([0.0, 0.0, 1.0]),
+                                           math.nan, 0.1, 1e-3, 0.0, 1e-9, 20),
+    lambda k, p: rcm_kernel.search(k, "rrt", p.start, p.goal, 0.005, 300, math.inf, 0.01, False,
+                                   rcm_kernel.Random(1)),
+    lambda k, p: rcm_kernel.time_parameterize(k, np.array([p.start, p.goal]), np.full(7, np.nan),
+                                              ACCELERATION, PERIOD),
+])
+def test_the_compiled_side_bounds_its_work(call):
+    """Values that would make a loop endless or its count overflow are refused by the kernel."""
+    problem = load_problem("seed_strict")
+    kernel = native.NativeChecker.from_checker(
+        ValidityChecker(ROBOT, problem.constraint, problem.checks))
+    with pytest.raises(ValueError):
+        call(kernel.native, problem)

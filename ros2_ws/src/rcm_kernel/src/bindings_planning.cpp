@@ -3,6 +3,7 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
+#include <cmath>
 #include <stdexcept>
 
 #include "arrays.hpp"
@@ -16,6 +17,13 @@ namespace rcm::py {
 using namespace nb::literals;
 
 namespace {
+
+// A positive, finite number not below `least`: bounds the work of a call (steps, pieces, samples).
+double at_least(double value, double least, const char* name) {
+  if (!(value >= least) || !std::isfinite(value))
+    throw std::invalid_argument(std::string(name) + " must be a finite number >= " + std::to_string(least));
+  return value;
+}
 
 nb::dict search_dict(const Search& search) {
   nb::dict out;
@@ -34,8 +42,10 @@ nb::dict search(const Checker& checker, const std::string& planner, const Array&
                 Random& random, double goal_bias, double extend_fraction, double neighbourhood_radius) {
   const Task task{configuration(start, "start"), configuration(goal, "goal"), goal_tolerance, max_iterations,
                   time_limit, step};
-  if (!(step > 0.0) || !(time_limit >= 0.0) || max_iterations < 0 || !(goal_tolerance > 0.0))
-    throw std::invalid_argument("step and goal_tolerance must be positive, time_limit and max_iterations >= 0");
+  at_least(step, 1e-6, "step");
+  at_least(goal_tolerance, 1e-9, "goal_tolerance");
+  if (!(time_limit >= 0.0 && time_limit <= 1e6) || max_iterations < 0)
+    throw std::invalid_argument("time_limit must be in [0, 1e6] s and max_iterations >= 0");
   const SeedSettings settings{goal_bias, extend_fraction, neighbourhood_radius};
   if (planner != "rrt_connect" && planner != "rrt" && planner != "rrt_star" && planner != "informed_rrt_star")
     throw std::invalid_argument("unknown planner '" + planner + "'");
@@ -52,6 +62,7 @@ nb::dict search(const Checker& checker, const std::string& planner, const Array&
 
 Out walk(const Checker& checker, bool projection, const Array& from, const Array& to, double step) {
   const VecQ a = configuration(from), b = configuration(to);
+  at_least(step, 1e-6, "step");
   Path out;
   {
     nb::gil_scoped_release release;
@@ -63,6 +74,7 @@ Out walk(const Checker& checker, bool projection, const Array& from, const Array
 nb::tuple shortcut_path(const Checker& checker, bool projection, const Array& path_array, Random& random,
                         double step, int attempts, int max_failures, double time_limit) {
   Path path = rcm::py::path(path_array);
+  at_least(step, 1e-6, "step");
   ShortcutStats stats;
   {
     nb::gil_scoped_release release;
@@ -74,7 +86,7 @@ nb::tuple shortcut_path(const Checker& checker, bool projection, const Array& pa
 
 Out densify_path(const Checker& checker, bool projection, const Array& path_array, double max_gap) {
   const Path path = rcm::py::path(path_array);
-  if (!(max_gap > 0.0)) throw std::invalid_argument("max_gap must be positive");
+  at_least(max_gap, 1e-4, "max_gap");
   Path dense;
   {
     nb::gil_scoped_release release;
@@ -89,8 +101,10 @@ nb::tuple timing(const Checker& checker, const Array& path_array, const Array& v
   const Path path = rcm::py::path(path_array);
   const TimingLimits limits{configuration(velocity, "velocity_limit"), configuration(acceleration, "acceleration_limit"),
                             period, tip_speed, tip_acceleration};
-  if (!(period > 0.0) || !(limits.velocity.array() > 0.0).all() || !(limits.acceleration.array() > 0.0).all())
-    throw std::invalid_argument("period and the velocity / acceleration limits must be positive");
+  at_least(period, 1e-4, "period");
+  if (!(limits.velocity.array() > 0.0).all() || !(limits.acceleration.array() > 0.0).all() ||
+      !(tip_speed >= 0.0) || !(tip_acceleration > 0.0) || !std::isfinite(tip_speed + tip_acceleration))
+    throw std::invalid_argument("the velocity / acceleration limits must be positive and finite");
   std::optional<LineChecker> line;
   if (through_port) {
     if (!anchor || !axis) throw std::invalid_argument("a line's timing needs its anchor and axis");
@@ -113,7 +127,7 @@ double rcm_error(const Checker& checker, const Array& path_array, const Array& p
   const Path path = rcm::py::path(path_array);
   const Vec3 p = vec3(point, "point");
   const VecQ w = configuration(weights, "weights");
-  if (!(resolution > 0.0)) throw std::invalid_argument("resolution must be positive");
+  at_least(resolution, 1e-5, "resolution");
   nb::gil_scoped_release release;
   return max_rcm_error(checker.model(), path, p, w, resolution);
 }
@@ -123,7 +137,10 @@ nb::tuple line(const Checker& on_axis, const Checker& through_port, const Array&
                int iterations) {
   const LineChecker checker{on_axis, through_port, vec3(anchor, "anchor"), vec3(axis, "axis"), threshold};
   const VecQ start = configuration(q);
-  if (!(step > 0.0)) throw std::invalid_argument("step must be positive");
+  at_least(step, 1e-5, "step");
+  if (!std::isfinite(s_from) || !std::isfinite(s_to) || std::abs(s_to - s_from) > 10.0 ||
+      !std::isfinite(threshold) || !(tolerance > 0.0) || iterations < 0)
+    throw std::invalid_argument("the line's depths must be finite (at most 10 m apart), tolerance positive");
   Line result;
   {
     nb::gil_scoped_release release;

@@ -37,7 +37,16 @@ Checker::Checker(Model model, Constraint constraint, std::vector<Row> rows, std:
   for (const Row& row : rows_)
     if ((row.kind == kTipInBody || row.kind == kPortCrossing) && !patient_)
       throw std::invalid_argument("the port rows need a patient body");
-  if (!(options_.min_edge_step > 0.0)) throw std::invalid_argument("min_edge_step must be positive");
+  if (!(options_.min_edge_step >= 1e-9 && options_.min_edge_step <= 1.0))
+    throw std::invalid_argument("min_edge_step must be in [1e-9, 1]");
+  const Constraint& c = constraint_;
+  if (!(c.tolerance > 0.0) || !(c.safety_radius >= 0.0) || !(c.max_tilt >= 0.0) ||
+      !std::isfinite(c.tolerance + c.safety_radius + c.max_tilt))
+    throw std::invalid_argument("tolerance must be positive, safety_radius and max_tilt >= 0, all finite");
+  for (const Row& row : rows_)
+    if (!(row.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
+  for (const Pair& pair : pairs_)
+    if (!(pair.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
 }
 
 bool Checker::within_limits(const VecQ& q) const {

@@ -30,6 +30,7 @@ Trajectory sample(const ClampedSpline& spline, const Profile& profile, double pe
     at[i + 1] = at[i] + 2.0 * (profile.s[i + 1] - profile.s[i]) / sum;   // constant sddot per interval
   }
   const double duration = at.back();
+  if (!(duration / period < 1e7)) throw TimingError("the timed path has more than 1e7 points");
   const size_t count = std::max<size_t>(2, static_cast<size_t>(std::ceil(duration / period)) + 1);
   Trajectory out;
   Eigen::RowVectorXd value, first;
