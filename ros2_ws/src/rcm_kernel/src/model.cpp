@@ -6,15 +6,18 @@ namespace rcm {
 
 namespace {
 
-// Rotation by angle about a unit axis (Rodrigues), exact for the common z axis.
-Mat3 axis_rotation(const Vec3& axis, double angle) {
+// rotation * (rotation by angle about a unit axis); about z (every iiwa joint) only the first two
+// columns mix.
+Mat3 rotated(const Mat3& rotation, const Vec3& axis, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
   if (axis.x() == 0.0 && axis.y() == 0.0 && axis.z() == 1.0) {
     Mat3 r;
-    r << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    r.col(0) = c * rotation.col(0) + s * rotation.col(1);
+    r.col(1) = c * rotation.col(1) - s * rotation.col(0);
+    r.col(2) = rotation.col(2);
     return r;
   }
-  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  return rotation * Eigen::AngleAxisd(angle, axis).toRotationMatrix();
 }
 
 }  // namespace
@@ -23,7 +26,7 @@ void Kinematics::update(const Model& model, const VecQ& q, bool with_capsules) {
   joints[0] = Pose{};
   for (int k = 0; k < kJoints; ++k) {
     const Pose placed = joints[k] * model.joint_placements[k];
-    joints[k + 1] = {placed.rotation * axis_rotation(model.axes[k], q[k]), placed.translation};
+    joints[k + 1] = {rotated(placed.rotation, model.axes[k], q[k]), placed.translation};
   }
   const Pose& last = joints[kJoints];
   flange = last * model.flange;
