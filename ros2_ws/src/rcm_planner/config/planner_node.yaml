@@ -3,6 +3,9 @@ planner_node:
   ros__parameters:
     problem: seed_patient           # default constraint, checks and scene (config/<problem>.yaml)
     default_planner: rrt_connect
+    # native: the compiled kernel (rcm_kernel) checks, searches and times; python: the reference
+    # implementation it is tested against (the same checks and algorithms, some 20x slower).
+    kernel: native
     time_limit: 5.0                 # s, default for requests that give none
     # Time parameterization (toppra) and the trajectory sent to the controller.
     velocity_scale: 0.5             # fraction of the iiwa 7 velocity limits

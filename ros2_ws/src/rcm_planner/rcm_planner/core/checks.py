@@ -28,7 +28,7 @@ from .check_rows import (
     ToolState,
 )
 from .constraint import ConstraintError, RcmConstraint, check_known_fields
-from .edges import EdgeStatus, certify
+from .edges import EdgeStatus, certify, not_certified_reason
 from .obstacles import Obstacle, patient_body, port_violation
 from .robot import RobotModel
 
@@ -347,10 +347,7 @@ class ValidityChecker:
             return EdgeReport(True, walk.samples, 1.0)
         reason = walk.status.value
         if walk.status == EdgeStatus.NOT_CERTIFIED:
-            reason += (
-                f": near {walk.fraction:.1%} of its length it runs closer to a check's limit "
-                "than the certified resolution"
-            )
+            reason = not_certified_reason(walk.fraction)
         return EdgeReport(
             False, walk.samples, walk.fraction, self.check(q0 + walk.fraction * delta), reason
         )

@@ -31,6 +31,13 @@ class EdgeWalk:
     fraction: float  # where along the edge the walk stopped (1.0 = the whole edge)
 
 
+def not_certified_reason(fraction: float) -> str:
+    return (
+        f"{EdgeStatus.NOT_CERTIFIED.value}: near {fraction:.1%} of its length it runs closer to a "
+        "check's limit than the certified resolution"
+    )
+
+
 def certify(
     margins_at: Callable[[float], np.ndarray], rates: np.ndarray, min_step: float
 ) -> EdgeWalk:

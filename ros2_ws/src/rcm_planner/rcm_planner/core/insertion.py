@@ -153,7 +153,7 @@ class InsertionPlanner:
             validator.goal_tip(request.goal_tip),
             constraint,
             checkers,
-            StraightLines(robot, checkers, settings.insertion_step),
+            StraightLines(robot, checkers, settings.insertion_step, planner.kernel),
             approach,
             depth,
             free_planner,

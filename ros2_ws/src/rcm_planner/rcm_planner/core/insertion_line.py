@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from . import native
 from .checks import CheckReport, ValidityChecker
 from .constraint import RcmConstraint
 from .ik import track_tip
@@ -26,13 +27,31 @@ CONTINUATION_STEPS = 20  # tool poses between the start's and the approach pose'
 
 
 class LineChecker:
-    """The checks of a straight insertion / retraction: everything but the needle's relation to the
-    body on every edge (on_axis), and the RCM with the port checks once the tip is past the port
-    (through_port). Quacks like a ValidityChecker for ConstrainedSpace and time_parameterize."""
+    """The checks of a straight insertion / retraction along `axis` through `anchor`: everything
+    but the needle's relation to the body on every edge (on_axis), and the RCM with the port checks
+    once the tip is more than `threshold` m past the anchor (through_port). Quacks like a
+    ValidityChecker for ConstrainedSpace and time_parameterize; the kernel takes it as a
+    LineCheck."""
 
-    def __init__(self, on_axis: ValidityChecker, through_port: ValidityChecker, inside):
-        self.on_axis, self.through_port, self.inside = on_axis, through_port, inside
+    def __init__(
+        self,
+        on_axis: ValidityChecker,
+        through_port: ValidityChecker,
+        anchor,
+        axis,
+        threshold: float,
+    ):
+        self.on_axis, self.through_port = on_axis, through_port
+        self.anchor, self.axis, self.threshold = (
+            np.asarray(anchor, float),
+            np.asarray(axis, float),
+            threshold,
+        )
         self.robot, self.constraint = on_axis.robot, on_axis.constraint
+        self._data = RobotData(self.robot)
+
+    def inside(self, q) -> bool:
+        return float((self._data.tool(q)[1] - self.anchor) @ self.axis) > self.threshold
 
     def check_edge(self, q0, q1):
         report = self.on_axis.check_edge(q0, q1)
@@ -74,8 +93,9 @@ class StraightLines:
     """Lines of one request: `checkers` maps the needle modes (through_port, outside, on_axis) to
     the request's checkers; `step` [m] is the tip travel between solved configurations."""
 
-    def __init__(self, robot: RobotModel, checkers: dict, step: float):
-        self.robot, self.checkers, self.step = robot, checkers, step
+    def __init__(self, robot: RobotModel, checkers: dict, step: float, kernel=None):
+        """kernel: the planner's KernelBackend (None: the Python reference)."""
+        self.robot, self.checkers, self.step, self.kernel = robot, checkers, step, kernel
 
     def pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
         """An IK seed for the approach pose connected to the start: the tool pose moved in steps
@@ -117,41 +137,69 @@ class StraightLines:
 
     def line(self, q, anchor, axis, s_from, s_to) -> np.ndarray:
         """Configurations with the tip at anchor + s * axis for s from s_from to s_to, every
-        insertion_step m, the axis through `anchor`; each solved from the last and checked."""
-        robot, step = self.robot, self.step
-        data = RobotData(robot)
-        count = max(1, math.ceil(abs(s_to - s_from) / step))
-        line_checker = self.checker(anchor, axis)
+        insertion_step m, the axis through `anchor`; each solved from the last and checked (in
+        the compiled kernel, unless there is none). Raises PlanError saying where and why not."""
+        count = max(1, math.ceil(abs(s_to - s_from) / self.step))
+        depths = s_from + (s_to - s_from) * np.arange(count + 1) / count
+        checker = self.checker(anchor, axis)
+        if self.kernel is not None:
+            return self._kernel_line(checker, q, depths)
+        data = RobotData(self.robot)
         path = [np.asarray(q, dtype=float)]
         for k in range(1, count + 1):
-            s = s_from + (s_to - s_from) * k / count
-            q = self._solve_on_line(data, path[-1], anchor + s * axis, anchor, s)
-            report = line_checker.check(q)
-            if not report.ok:
-                raise PlanError(
-                    ErrorCode.NO_SOLUTION,
-                    f"at tip depth {s * 1e3:+.1f} mm past the port: {report.message()}",
-                )
-            edge = line_checker.check_edge(path[-1], q)
-            if not edge.ok:
-                raise PlanError(
-                    ErrorCode.NO_SOLUTION,
-                    f"between tip depths "
-                    f"{(s - (s_to - s_from) / count) * 1e3:+.1f} mm and "
-                    f"{s * 1e3:+.1f} mm past the "
-                    f"port: {edge.reason}: "
-                    f"{edge.failure.message() if edge.failure else ''}",
-                )
+            q, residual = track_tip(
+                data,
+                path[-1],
+                anchor + depths[k] * axis,
+                anchor,
+                tolerance=LINE_TOLERANCE,
+                iterations=LINE_ITERATIONS,
+            )
+            if residual > LINE_TOLERANCE:
+                raise self._off_line(q, depths[k], residual)
+            self._check_step(checker, path[-1], q, depths[k - 1], depths[k])
             path.append(q)
         return np.array(path)
 
-    def _solve_on_line(self, data, q, target, anchor, s) -> np.ndarray:
-        robot = self.robot
-        q, residual = track_tip(
-            data, q, target, anchor, tolerance=LINE_TOLERANCE, iterations=LINE_ITERATIONS
+    def _kernel_line(self, checker: LineChecker, q, depths) -> np.ndarray:
+        result = native.insertion_line(
+            self.kernel.line_check(checker),
+            q,
+            depths[0],
+            depths[-1],
+            self.step,
+            tolerance=LINE_TOLERANCE,
+            iterations=LINE_ITERATIONS,
         )
-        if residual <= LINE_TOLERANCE:
-            return q
+        if not result.failure:
+            return result.path
+        k = result.failed_step
+        if result.failure == "tracking":
+            raise self._off_line(result.failed_q, depths[k], result.residual)
+        self._check_step(checker, result.path[-1], result.failed_q, depths[k - 1], depths[k])
+        raise AssertionError(
+            f"the kernel's line failed ({result.failure}) where the reference passes"
+        )
+
+    @staticmethod
+    def _check_step(checker: LineChecker, q_from, q, depth_from: float, depth: float) -> None:
+        report = checker.check(q)
+        if not report.ok:
+            raise PlanError(
+                ErrorCode.NO_SOLUTION,
+                f"at tip depth {depth * 1e3:+.1f} mm past the port: {report.message()}",
+            )
+        edge = checker.check_edge(q_from, q)
+        if not edge.ok:
+            raise PlanError(
+                ErrorCode.NO_SOLUTION,
+                f"between tip depths {depth_from * 1e3:+.1f} mm and "
+                f"{depth * 1e3:+.1f} mm past the port: {edge.reason}: "
+                f"{edge.failure.message() if edge.failure else ''}",
+            )
+
+    def _off_line(self, q, depth: float, residual: float) -> PlanError:
+        robot = self.robot
         at_limit = [
             name
             for name, value, low, high in zip(robot.joint_names, q, robot.lower, robot.upper)
@@ -162,20 +210,15 @@ class StraightLines:
             if at_limit
             else ""
         )
-        raise PlanError(
+        return PlanError(
             ErrorCode.NO_SOLUTION,
-            f"at tip depth {s * 1e3:+.1f} mm past the port "
-            "no configuration "
-            f"keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}",
+            f"at tip depth {depth * 1e3:+.1f} mm past the port no "
+            f"configuration keeps the tip on the line (residual {residual * 1e3:.3g} mm){why}",
         )
 
     def checker(self, anchor, axis) -> LineChecker:
-        data = RobotData(self.robot)
         # Past the port by half a step: at the port itself the tip sits on the body's surface,
         # where the port checks have no margin left to certify an edge with.
-        threshold = 0.5 * self.step
-
-        def inside(q) -> bool:
-            return float((data.tool(q)[1] - anchor) @ axis) > threshold
-
-        return LineChecker(self.checkers["on_axis"], self.checkers["through_port"], inside)
+        return LineChecker(
+            self.checkers["on_axis"], self.checkers["through_port"], anchor, axis, 0.5 * self.step
+        )

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import partial
 
 import numpy as np
 
@@ -72,9 +73,11 @@ def path_metrics(
     nodes: int,
     time_to_first_solution: float = math.nan,
     through_port: tuple[int, int] | None = None,
+    rcm_error=None,
 ) -> PlanMetrics:
     """through_port: the waypoints [first, last) where the needle is through the port (insertion
-    and retraction plans); the RCM error counts there only. None: the whole path."""
+    and retraction plans); the RCM error counts there only. None: the whole path. rcm_error(path,
+    point): the compiled kernel's max_rcm_error (default: this module's)."""
     path = np.asarray(path, dtype=float)
     first, last = through_port or (0, len(path))
     if len(path) == 0:
@@ -87,7 +90,7 @@ def path_metrics(
         nodes=nodes,
         path_length=path_length(path),
         distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
-        max_rcm_error=max_rcm_error(robot_data, path[first:last], point)
+        max_rcm_error=(rcm_error or partial(max_rcm_error, robot_data))(path[first:last], point)
         if last > first
         else math.nan,
         waypoints=len(path),

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .backend import KernelBackend
 from .checks import NEEDLE_MODES, ValidityChecker
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
@@ -34,7 +35,7 @@ from .requests import (
     port_in_base,
 )
 from .robot import RobotModel
-from .search import PLANNER_CLASSES, PlanningTask, SearchResult, SearchStatus
+from .search import PLANNER_CLASSES, PlanningTask, SearchResult
 from .settings import PlannerSettings
 from .space import ConstrainedSpace
 
@@ -95,6 +96,7 @@ class RcmPlanner:
             mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES
         }
         self._default_search_checker = self._search_checker(self.problem.constraint)
+        self.kernel = KernelBackend(self) if self.settings.kernel == "native" else None
 
     @property
     def default_constraint(self) -> RcmConstraint:
@@ -211,6 +213,7 @@ class RcmPlanner:
             trajectory.positions,
             goal,
             constraint.point,
+            rcm_error=self.kernel.rcm_error(checker) if self.kernel else None,
             planning_time=time.perf_counter() - started,
             iterations=search.iterations,
             nodes=search.nodes,
@@ -249,7 +252,9 @@ class RcmPlanner:
     ) -> tuple[TimedTrajectory, SearchResult, float]:
         """Search, shortcut, densify and time a path for `task` (its time_limit counts from
         `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and
-        its time."""
+        its time. The compiled kernel does it all, unless settings.kernel is python."""
+        if self.kernel is not None:
+            return self.kernel.search_and_time(name, space, task, started, what)
         time_limit = task.time_limit
         search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
         search = PLANNER_CLASSES[name](
@@ -258,17 +263,8 @@ class RcmPlanner:
         search_time = time.perf_counter() - started
         what = f"{what}: " if what else ""
         if not search.solved:
-            limit = (
-                f"{time_limit:g} s"
-                if search.status == SearchStatus.TIME_LIMIT
-                else f"{task.max_iterations} iterations"
-            )
             raise PlanError(
-                ErrorCode.NO_SOLUTION,
-                f"{what}{name} found no path within {search.status.value} "
-                f"({limit}); closest approach "
-                f"to the goal {search.best_distance:.4g} rad (goal_tolerance "
-                f"{task.goal_tolerance:g} rad)",
+                ErrorCode.NO_SOLUTION, what + search.why_unsolved(name, task, time_limit)
             )
         path = shortcut(
             space,
@@ -291,6 +287,8 @@ class RcmPlanner:
         self, space: ConstrainedSpace, path: np.ndarray, **tip_limits
     ) -> TimedTrajectory:
         """time_parameterize with the node's velocity / acceleration limits and period."""
+        if self.kernel is not None:
+            return self.kernel.time_path(space.checker, path, **tip_limits)
         robot = self.robot
         return time_parameterize(
             space,

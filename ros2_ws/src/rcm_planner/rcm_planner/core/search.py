@@ -61,6 +61,19 @@ class SearchResult:
     def solved(self) -> bool:
         return self.path is not None
 
+    def why_unsolved(self, name: str, task: PlanningTask, time_limit: float) -> str:
+        """The NO_SOLUTION message: which limit stopped `name` and how close it came."""
+        limit = (
+            f"{time_limit:g} s"
+            if self.status == SearchStatus.TIME_LIMIT
+            else f"{task.max_iterations} iterations"
+        )
+        return (
+            f"{name} found no path within {self.status.value} ({limit}); closest approach to "
+            "the goal "
+            f"{self.best_distance:.4g} rad (goal_tolerance {task.goal_tolerance:g} rad)"
+        )
+
 
 class Planner:
     """Common loop bookkeeping: random generator, iteration and time limits."""

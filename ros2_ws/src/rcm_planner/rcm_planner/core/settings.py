@@ -57,6 +57,7 @@ SETTINGS_TYPES = {
     "rrt_connect": ConnectSettings,
 }
 PLANNER_NAMES = tuple(sorted(SETTINGS_TYPES))
+KERNELS = ("native", "python")
 
 
 def parse_settings(name: str, values: dict):
@@ -107,6 +108,7 @@ class PlannerSettings:
 
     problem: str
     default_planner: str
+    kernel: str  # native | python
     time_limit: float
     velocity_scale: float
     acceleration_limit: float
@@ -146,6 +148,10 @@ class PlannerSettings:
                 "planner settings: planners must be exactly "
                 f"{', '.join(PLANNER_NAMES)}; got "
                 f"{', '.join(sorted(planners))}"
+            )
+        if values["kernel"] not in KERNELS:
+            raise ValueError(
+                f"kernel must be one of {', '.join(KERNELS)}, got {values['kernel']!r}"
             )
         if values["default_planner"] not in SETTINGS_TYPES:
             raise ValueError(

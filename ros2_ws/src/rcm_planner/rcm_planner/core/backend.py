@@ -1,0 +1,107 @@
+"""The compiled kernel (rcm_kernel, via core.native) as RcmPlanner's backend: the same search,
+shortcut, densify and timing as the Python pipeline, the same errors, the same metrics; its
+checkers are the kernel's copies of the Python ones (those of the default constraint built once).
+RcmPlanner uses it unless settings.kernel is python."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from . import native
+from .postprocess import TimedTrajectory, TimeParameterizationError
+from .requests import ErrorCode, PlanError
+from .search import PlanningTask, SearchResult
+
+
+class KernelBackend:
+    def __init__(self, planner):
+        self.planner = planner
+        defaults = [*planner._default_checkers.values(), planner._default_search_checker]
+        self._cached = {
+            id(checker): native.NativeChecker.from_checker(checker) for checker in defaults
+        }
+
+    def checker(self, checker) -> native.NativeChecker:
+        """The kernel's copy of a ValidityChecker (or of an insertion line's checks)."""
+        cached = self._cached.get(id(checker))
+        return cached if cached is not None else native.NativeChecker.from_checker(checker)
+
+    def line_check(self, line_checker) -> native.LineCheck:
+        """The kernel's form of insertion_line.LineChecker."""
+        return native.LineCheck(
+            self.checker(line_checker.on_axis),
+            self.checker(line_checker.through_port),
+            line_checker.anchor,
+            line_checker.axis,
+            line_checker.threshold,
+        )
+
+    def rcm_error(self, checker):
+        kernel = self.checker(checker)
+        return lambda path, point: native.max_rcm_error(kernel, path, point)
+
+    def _limits(self):
+        settings, robot = self.planner.settings, self.planner.robot
+        return (
+            robot.velocity_limit * settings.velocity_scale,
+            np.full(robot.nq, settings.acceleration_limit),
+            settings.trajectory_period,
+        )
+
+    def search_and_time(
+        self, name: str, space, task: PlanningTask, started: float, what: str = ""
+    ) -> tuple[TimedTrajectory, SearchResult, float]:
+        """RcmPlanner.search_and_time in the kernel (search within SEARCH_SHARE of the time limit;
+        shortcutting's budget follows the search's time)."""
+        from .pipeline import SEARCH_SHARE
+
+        settings = self.planner.settings
+        search_limit = max(1e-6, SEARCH_SHARE * task.time_limit - (time.perf_counter() - started))
+        velocity, acceleration, period = self._limits()
+        what = f"{what}: " if what else ""
+        before = time.perf_counter()
+        try:
+            plan = native.plan_path(
+                self.checker(space.checker),
+                name,
+                replace(task, time_limit=search_limit),
+                settings.planners[name],
+                projection=space.projection,
+                velocity_limit=velocity,
+                acceleration_limit=acceleration,
+                period=period,
+                shortcut_attempts=settings.shortcut_attempts,
+                densify_gap=settings.densify_gap,
+            )
+        except TimeParameterizationError as error:
+            raise PlanError(
+                ErrorCode.NO_SOLUTION, f"{what}{name} found a path but timing it failed: {error}"
+            ) from error
+        if plan.trajectory is None:
+            raise PlanError(
+                ErrorCode.NO_SOLUTION, what + plan.search.why_unsolved(name, task, task.time_limit)
+            )
+        return plan.trajectory, plan.search, before - started + plan.phases["search"]
+
+    def time_path(
+        self, checker, path, *, tip_speed: float = 0.0, tip_acceleration: float = 0.05
+    ) -> TimedTrajectory:
+        """RcmPlanner.time_path in the kernel: a ValidityChecker's path, or an insertion line's."""
+        from .insertion_line import LineChecker
+
+        check = (
+            self.line_check(checker) if isinstance(checker, LineChecker) else self.checker(checker)
+        )
+        velocity, acceleration, period = self._limits()
+        return native.time_parameterize(
+            check,
+            path,
+            velocity,
+            acceleration,
+            period,
+            tip_speed=tip_speed,
+            tip_acceleration=tip_acceleration,
+        )
