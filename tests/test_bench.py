@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from rcm_planner.bench import plots, runner, scenes
+from rcm_planner.bench import plots, runner, scenes, stats
 from rcm_planner.core import (
     RobotData,
     RobotModel,
@@ -24,8 +24,24 @@ def robot():
     return RobotModel()
 
 
-def test_quick_run_writes_every_output(tmp_path):
-    # OMPL's side costs minutes even --quick: test_one_ompl_trial_runs_on_our_problem runs it.
+TRIAL_FIGURES = (
+    "search_time",
+    "planning_time",
+    "nodes",
+    "path_length",
+    "raw_path_length",
+    "raw_distance_to_goal",
+    "max_rcm_error",
+    "raw_max_rcm_error",
+    *stats.PHASE_KEYS,
+)
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """`rcm bench --quick` once. OMPL's side costs minutes even quick:
+    test_one_ompl_trial_runs_on_our_problem runs it."""
+    out = tmp_path_factory.mktemp("bench")
     done = subprocess.run(
         [
             sys.executable,
@@ -35,7 +51,7 @@ def test_quick_run_writes_every_output(tmp_path):
             "--quick",
             "--no-ompl",
             "--out",
-            str(tmp_path),
+            str(out),
         ],
         capture_output=True,
         text=True,
@@ -43,32 +59,41 @@ def test_quick_run_writes_every_output(tmp_path):
         stdin=subprocess.DEVNULL,
     )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    report = json.loads((tmp_path / "bench.json").read_text())
+    return out, json.loads((out / "bench.json").read_text())
 
+
+def test_quick_run_measures_every_planner_on_every_scene(quick_run):
+    _, report = quick_run
     env = report["environment"]
     assert env["cpus"] >= 1 and env["python"] and env["versions"]["pin"] and env["date"]
-    assert set(report["scenes"]) == {"seed_report", "seed_strict"}
+    assert set(report["scenes"]) == {"seed_report", "seed_strict", "seed_patient"}
     for scene in report["scenes"].values():
         ours = scene["ours"]
         assert set(ours["trials"]) == set(runner.OURS)
         for name, trials in ours["trials"].items():
             assert [t["seed"] for t in trials] == [1, 2, 3]
             assert 0.0 <= ours["summaries"][name]["success_rate"] <= 1.0
-            for t in trials:
-                if t["success"]:
-                    for key in (
-                        "search_time",
-                        "planning_time",
-                        "nodes",
-                        "path_length",
-                        "raw_path_length",
-                        "raw_distance_to_goal",
-                        "max_rcm_error",
-                        "raw_max_rcm_error",
-                    ):
-                        assert np.isfinite(t[key]) and t[key] >= 0.0, (name, key)
+            for t in (t for t in trials if t["success"]):
+                for key in TRIAL_FIGURES:
+                    assert np.isfinite(t[key]) and t[key] >= 0.0, (name, key)
+                # the phases are parts of the whole request
+                assert sum(t[key] for key in stats.PHASE_KEYS) <= t["planning_time"]
     assert report["ompl_skipped"] == "--no-ompl"
 
+
+def test_quick_run_has_micro_benchmarks_harder_scenes_and_scaling(quick_run):
+    _, report = quick_run
+    for scene in ("seed_strict", "seed_patient"):
+        for call, times in report["micro"][scene].items():
+            assert times["kernel"] > 0 and times["reference"] > 0, call
+    hard = report["hard"]
+    assert len(hard) == 4 and all(
+        row["separation"] >= 1.5 and row["line_miss"] >= 0.05 for row in hard
+    )
+    for row in hard:
+        problem = load_problem(row["path"])
+        assert 0.002 <= problem.constraint.tolerance <= 0.010
+        assert "rrt (projection)" in row["trials"]
     scaling = report["scaling"]
     assert [row["value"] for row in scaling["tolerance_mm"]] == [10, 1]
     assert [row["value"] for row in scaling["obstacles"]] == [0, 8]
@@ -77,15 +102,26 @@ def test_quick_run_writes_every_output(tmp_path):
         scaling["tolerance_mm"][-1]["scene"]
     ).constraint.tolerance == pytest.approx(0.001)
 
-    table = (tmp_path / "README_table.md").read_text()
-    for heading in ("## seed_report", "## seed_strict", "## Scaling"):
+
+def test_quick_run_writes_the_report_and_figures(quick_run):
+    out, _ = quick_run
+    table = (out / "README_table.md").read_text()
+    for heading in (
+        "## seed_report",
+        "## seed_strict",
+        "## seed_patient",
+        "## Scaling",
+        "## Micro-benchmarks",
+        "## Where the whole request goes",
+        "## Harder scenes",
+    ):
         assert heading in table
-    assert "| rrt_connect |" in table
-    for stem in ("seed_report", "seed_strict"):
+    assert "| rrt_connect |" in table and "- rrt_connect solved" in table
+    for stem in ("seed_report", "seed_strict", "seed_patient"):
         for key, *_ in plots.METRICS:
-            png = tmp_path / f"{stem}_{key}.png"
+            png = out / f"{stem}_{key}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
-    assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "scaling.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_scaling_spheres_are_near_the_path_but_off_it(robot):

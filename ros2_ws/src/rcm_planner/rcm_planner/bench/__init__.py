@@ -24,6 +24,8 @@ import time
 from pathlib import Path
 
 from ..core import PLANNER_NAMES, RobotModel
+from .hard import hard_scenes, run_hard
+from .micro import micro_benchmarks
 from .report import readme_table
 from .runner import (
     OMPL_MISSING,
@@ -38,6 +40,12 @@ from .runner import (
 )
 from .scenes import OBSTACLE_COUNTS, SCALING_SCENE, TOLERANCES_MM, run_scaling
 from .stats import best_ompl, stat, summarise
+
+MICRO_SCENES = ("seed_strict", "seed_patient")
+HARD_TRIALS = 3
+HARD_TIME_LIMIT = (
+    1.0  # s per trial: the seed planners often cannot hit a 2-10 mm shell by rejection
+)
 
 
 def _ompl_settings(report: dict, out: Path, no_ompl: bool) -> bool:
@@ -103,6 +111,24 @@ def _scaling(
     return run_scaling(robot, out, scaling_seeds, time_limit, ompl_names, tolerances, counts)
 
 
+def _kernel_parts(
+    report: dict, robot: RobotModel, out: Path, args, time_limit: float, use_ompl: bool
+) -> None:
+    """The micro-benchmarks and the harder scenes (quick: fewer of both)."""
+    if not args.no_micro:
+        print("micro-benchmarks", flush=True)
+        count = 2000 if args.quick else 10_000
+        report["micro"] = {
+            scene: micro_benchmarks(make_planner(scene, robot), count) for scene in MICRO_SCENES
+        }
+    if args.hard_scenes:
+        count = min(args.hard_scenes, 4) if args.quick else args.hard_scenes
+        seeds = [1] if args.quick else list(range(1, HARD_TRIALS + 1))
+        print(f"{count} harder scenes, {len(seeds)} trials each", flush=True)
+        scenes = hard_scenes(robot, out / "scenes", count)
+        report["hard"] = run_hard(robot, scenes, seeds, min(time_limit, HARD_TIME_LIMIT), use_ompl)
+
+
 def main(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -128,6 +154,7 @@ def main(args) -> int:
         report["scenes"][scene] = _scene(report, robot, scene, names, seeds, time_limit, use_ompl)
     if not args.no_scaling:
         report["scaling"] = _scaling(report, robot, out, args, seeds, time_limit, use_ompl)
+    _kernel_parts(report, robot, out, args, time_limit, use_ompl)
     if use_ompl:
         report["ompl_warnings"] = bench_ompl.logged_messages(out / "ompl.log")
     report["elapsed"] = time.perf_counter() - started
@@ -167,10 +194,14 @@ def add_command(subparsers) -> None:
     )
     bench.add_argument("--no-ompl", action="store_true", help="skip the OMPL side")
     bench.add_argument("--no-scaling", action="store_true", help="skip the scaling study")
+    bench.add_argument(
+        "--hard-scenes", type=int, default=20, help="generated harder scenes (0: none)"
+    )
+    bench.add_argument("--no-micro", action="store_true", help="skip the micro-benchmarks")
     bench.add_argument("--out", default="out/bench", help="output directory")
     bench.add_argument(
         "--quick",
         action="store_true",
-        help="3 trials, 1 s OMPL limit, 4 scaling points, 1 trial each",
+        help="3 trials, 1 s limit, 4 scaling points and 4 harder scenes of 1 trial each",
     )
     bench.set_defaults(handler=main)

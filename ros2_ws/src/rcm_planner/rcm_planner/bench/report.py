@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .report_kernel import hard_section, micro_table, phase_table
 from .scenes import SCALING_SCENE
 from .stats import stat, time_key
 
@@ -289,8 +290,13 @@ def readme_table(report: dict) -> str:
     """The report (README_table.md): every table, and every comparison sentence generated from the
     measured numbers."""
     lines = _header(report)
+    if "micro" in report:
+        lines += micro_table(report["micro"])
     for scene in report["settings"]["scenes"]:
         lines += _scene(scene, report["scenes"][scene])
+    lines += phase_table(report["scenes"])
+    if "hard" in report:
+        lines += hard_section(report["hard"])
     if "ompl_skipped" in report:
         lines += [f"OMPL part skipped: {report['ompl_skipped']}", ""]
     if "scaling" in report:

@@ -30,7 +30,7 @@ except ImportError as error:  # optional dependency (requirements/python.txt)
     bench_ompl = None
     OMPL_MISSING = f"{type(error).__name__}: {error}"
 
-SCENES = ("seed_report", "seed_strict")
+SCENES = ("seed_report", "seed_strict", "seed_patient")
 OURS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 
 
@@ -106,10 +106,9 @@ def our_trial(
         "code": result.code.name,
         "search_time": result.search_time,
     }
-    if result.metrics is not None:
-        trial.update(
-            result.metrics.as_dict()
-        )  # of the final trajectory; planning_time = whole pipeline
+    if result.metrics is not None:  # of the final trajectory; planning_time = the whole request
+        trial.update(result.metrics.as_dict())
+    trial.update({f"phase_{phase}": seconds for phase, seconds in result.phases.items()})
     if result.search is not None and result.search.path is not None:
         raw = result.search.path
         metrics = path_metrics(

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-SUMMARY_KEYS = (
+PHASE_KEYS = ("phase_search", "phase_shortcut", "phase_densify", "phase_timing", "phase_metrics")
+SUMMARY_KEYS = PHASE_KEYS + (
     "search_time",
     "planning_time",
     "time_to_first_solution",

@@ -13,7 +13,7 @@ import numpy as np
 from . import native
 from .postprocess import TimedTrajectory, TimeParameterizationError
 from .requests import ErrorCode, PlanError
-from .search import PlanningTask, SearchResult
+from .search import PlanningTask
 
 
 class KernelBackend:
@@ -53,7 +53,7 @@ class KernelBackend:
 
     def search_and_time(
         self, name: str, space, task: PlanningTask, started: float, what: str = ""
-    ) -> tuple[TimedTrajectory, SearchResult, float]:
+    ):
         """RcmPlanner.search_and_time in the kernel (search within SEARCH_SHARE of the time limit;
         shortcutting's budget follows the search's time)."""
         from .pipeline import SEARCH_SHARE
@@ -84,7 +84,14 @@ class KernelBackend:
             raise PlanError(
                 ErrorCode.NO_SOLUTION, what + plan.search.why_unsolved(name, task, task.time_limit)
             )
-        return plan.trajectory, plan.search, before - started + plan.phases["search"]
+        from .pipeline import Planned
+
+        return Planned(
+            plan.trajectory,
+            plan.search,
+            before - started + plan.phases["search"],
+            dict(plan.phases),
+        )
 
     def time_path(
         self, checker, path, *, tip_speed: float = 0.0, tip_acceleration: float = 0.05

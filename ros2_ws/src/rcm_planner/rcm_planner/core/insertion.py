@@ -350,11 +350,11 @@ class InsertionPlanner:
             step=settings.max_step,
             seed=job.seed,
         )
-        trajectory, search, _ = planner.search_and_time(
+        planned = planner.search_and_time(
             name,
             ConstrainedSpace(job.checkers["outside"], False),
             task,
             job.started,
             what=f"free space to {what}",
         )
-        return trajectory, search
+        return planned.trajectory, planned.search

@@ -63,7 +63,7 @@ def max_rcm_error(
 
 
 def path_metrics(
-    robot_data: RobotData,
+    robot_data: RobotData | None,  # None with rcm_error
     path,
     goal,
     point,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,6 +62,20 @@ class PlanRequest:
     seed: int = 0
 
 
+PHASES = ("search", "shortcut", "densify", "timing")  # then "metrics": the parts of a request
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A path found and timed: the trajectory, the search, the search's time from the request's
+    arrival [s] (what OMPL's solve() measures) and the seconds of each phase (PHASES)."""
+
+    trajectory: TimedTrajectory
+    search: SearchResult
+    search_time: float
+    phases: dict
+
+
 @dataclass
 class PlanResult:
     success: bool
@@ -73,6 +87,9 @@ class PlanResult:
     goal: np.ndarray | None = None
     search: SearchResult | None = None
     search_time: float = math.nan  # s, the search alone (what OMPL's solve() measures)
+    phases: dict = field(
+        default_factory=dict
+    )  # s per phase: search, shortcut, densify, timing, metrics
 
 
 class RcmPlanner:
@@ -200,25 +217,29 @@ class RcmPlanner:
             if request.constraint is None
             else self._search_checker(constraint)
         )
-        if not (search_checker.is_valid(start) and search_checker.is_valid(goal)):
+        if not (self.is_valid(search_checker, start) and self.is_valid(search_checker, goal)):
             search_checker = checker
         space = ConstrainedSpace(
             search_checker, projection=self.settings.planners[name].projection
         )
-        trajectory, search, search_time = self.search_and_time(
-            name, space, replace(task, goal=goal), started
-        )
+        planned = self.search_and_time(name, space, replace(task, goal=goal), started)
+        trajectory, search = planned.trajectory, planned.search
+        mark = time.perf_counter()
         metrics = path_metrics(
-            self.robot.create_data(),
+            None if self.kernel else self.robot.create_data(),
             trajectory.positions,
             goal,
             constraint.point,
             rcm_error=self.kernel.rcm_error(checker) if self.kernel else None,
-            planning_time=time.perf_counter() - started,
+            planning_time=math.nan,
             iterations=search.iterations,
             nodes=search.nodes,
             time_to_first_solution=search.time_to_first_solution,
         )
+        phases = {**planned.phases, "metrics": time.perf_counter() - mark}
+        metrics = replace(
+            metrics, planning_time=time.perf_counter() - started
+        )  # the whole request
         message = (
             f"{name}: {len(trajectory.times)} points over {trajectory.duration:.2f} s, "
             "path "
@@ -226,14 +247,28 @@ class RcmPlanner:
             f"{metrics.max_rcm_error * 1e3:.3f} mm"
         )
         return PlanResult(
-            True, ErrorCode.SUCCESS, message, trajectory, metrics, name, goal, search, search_time
+            True,
+            ErrorCode.SUCCESS,
+            message,
+            trajectory,
+            metrics,
+            name,
+            goal,
+            search,
+            planned.search_time,
+            phases,
         )
+
+    def is_valid(self, checker: ValidityChecker, q) -> bool:
+        """checker.is_valid, in the kernel when there is one (the Python report only on
+        failure)."""
+        return (self.kernel.checker(checker) if self.kernel else checker).is_valid(q)
 
     def _check_start(
         self, checker: ValidityChecker, constraint: RcmConstraint, start: np.ndarray
     ) -> None:
-        report = checker.check(start)
-        if not report.ok:
+        report = None if self.is_valid(checker, start) else checker.check(start)
+        if report is not None and not report.ok:  # the reference decides a verdict at a limit
             hint = ""
             if self.patient is not None and self._checker(constraint, "outside").check(start).ok:
                 hint = (
@@ -249,18 +284,18 @@ class RcmPlanner:
         task: PlanningTask,
         started: float,
         what: str = "",
-    ) -> tuple[TimedTrajectory, SearchResult, float]:
+    ) -> Planned:
         """Search, shortcut, densify and time a path for `task` (its time_limit counts from
-        `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and
-        its time. The compiled kernel does it all, unless settings.kernel is python."""
+        `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). The compiled kernel does it all,
+        unless settings.kernel is python."""
         if self.kernel is not None:
             return self.kernel.search_and_time(name, space, task, started, what)
-        time_limit = task.time_limit
-        search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
+        time_limit, marks = task.time_limit, [time.perf_counter()]
+        search_limit = max(1e-6, SEARCH_SHARE * time_limit - (marks[0] - started))
         search = PLANNER_CLASSES[name](
             space, replace(task, time_limit=search_limit), self.settings.planners[name]
         ).solve()
-        search_time = time.perf_counter() - started
+        marks.append(time.perf_counter())
         what = f"{what}: " if what else ""
         if not search.solved:
             raise PlanError(
@@ -274,14 +309,18 @@ class RcmPlanner:
             step=task.step,
             deadline=started + SHORTCUT_SHARE * time_limit,
         )
+        marks.append(time.perf_counter())
         path = densify(space, path, self.settings.densify_gap)
+        marks.append(time.perf_counter())
         try:
             trajectory = self.time_path(space, path)
         except TimeParameterizationError as error:
             raise PlanError(
                 ErrorCode.NO_SOLUTION, f"{what}{name} found a path but timing it failed: {error}"
             ) from error
-        return trajectory, search, search_time
+        marks.append(time.perf_counter())
+        phases = dict(zip(PHASES, np.diff(marks)))
+        return Planned(trajectory, search, marks[1] - started, phases)
 
     def time_path(
         self, space: ConstrainedSpace, path: np.ndarray, **tip_limits
@@ -304,8 +343,8 @@ class RcmPlanner:
     ) -> np.ndarray:
         goal = self.validator.goal(request.goal)
         if goal is not None:
-            report = checker.check(goal)
-            if not report.ok:
+            report = None if self.is_valid(checker, goal) else checker.check(goal)
+            if report is not None and not report.ok:
                 raise PlanError(ErrorCode.INVALID_GOAL, f"goal violates {report.message()}")
             return goal
         tip = self.validator.goal_tip(request.goal_tip)

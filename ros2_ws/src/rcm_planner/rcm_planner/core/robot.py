@@ -87,6 +87,7 @@ class RobotModel:
         ):
             raise ValueError(f"{urdf}: the tool must run along the +z axis of {FLANGE_FRAME}")
         self.axes = [_revolute_axis(self.model.joints[j]) for j in range(1, self.model.njoints)]
+        self._tool_weights: dict[str, np.ndarray] = {}
         self.capsules = self._load_capsules(urdf)
         self.tool_joint = self.model.frames[self.tip_frame].parentJoint
         # Tool points in the tool joint's frame, for motion bounds.
@@ -156,6 +157,13 @@ class RobotModel:
         return weights
 
     def tool_motion_weights(self, which: str = "segment") -> np.ndarray:
+        """motion_weights of the tool's base, tip or whole segment (computed once: the model is
+        immutable; a copy, so that callers may scale it)."""
+        if which not in self._tool_weights:
+            self._tool_weights[which] = self._tool_points_weights(which)
+        return self._tool_weights[which].copy()
+
+    def _tool_points_weights(self, which: str) -> np.ndarray:
         points = {
             "segment": (self._tool_base_local, self._tool_tip_local),
             "base": (self._tool_base_local,),

@@ -20,10 +20,17 @@ class ConstrainedSpace:
         self.robot = checker.robot
         self.projection = projection
         self.point = checker.constraint.point
-        self.data = RobotData(self.robot)
+        self._data = None
         # Projection is converged well below any tolerance, so that straight edges between
         # projected nodes stay within a small fraction of it.
         self.projection_tolerance = 1e-7
+
+    @property
+    def data(self) -> RobotData:
+        """Scratch data of the Python path (not built when the kernel does the work)."""
+        if self._data is None:
+            self._data = RobotData(self.robot)
+        return self._data
 
     def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.robot.lower, self.robot.upper)
