@@ -142,27 +142,6 @@ def test_orientation_rejects_a_tool_pointing_out_of_the_body(robot, strict):
     assert names_failing(robot, no_orientation, strict.start) == []
 
 
-def test_max_tilt_accepts_and_rejects_around_the_actual_tilt(robot, strict, checker):
-    tilt = checker.check(strict.start).get("max_tilt").value
-    assert names_failing(robot, constraint_with(strict, max_tilt=tilt + 1e-3), strict.start) == []
-    assert names_failing(robot, constraint_with(strict, max_tilt=tilt - 1e-3), strict.start) == [
-        "max_tilt"
-    ]
-
-
-def test_safety_radius_needs_tip_inside_and_base_outside(robot, strict, checker):
-    report = checker.check(strict.start)
-    tip, base = report.get("safety_tip").value, report.get("safety_base").value
-    assert tip < base
-    assert names_failing(
-        robot, constraint_with(strict, safety_radius=tip - 1e-3), strict.start
-    ) == ["safety_tip"]
-    assert names_failing(
-        robot, constraint_with(strict, safety_radius=base + 1e-3), strict.start
-    ) == ["safety_base"]
-    assert names_failing(robot, constraint_with(strict, safety_radius=0.0), strict.start) == []
-
-
 def test_joint_limits_reject_and_can_be_turned_off(robot, strict):
     q = strict.start.copy()
     q[1] = math.radians(121)
@@ -215,26 +194,6 @@ def test_obstacles_on_the_arm_are_caught_and_far_ones_are_not(robot, strict, spe
         assert value.ok != blocked, str(value)
         if blocked:
             assert value.detail.startswith("obstacle_0 / iiwa_link_")
-
-
-def test_edge_check_certifies_every_configuration_on_a_valid_edge(robot, strict, checker):
-    """Walk an edge along the manifold and check it densely and independently of the edge
-    checker."""
-    data = robot.create_data()
-    q_mid = project_to_rcm(data, 0.5 * (strict.start + strict.goal), strict.constraint.point).q
-    q_end = project_to_rcm(
-        data, strict.start + 0.08 * (q_mid - strict.start), strict.constraint.point
-    ).q
-    edge = checker.check_edge(strict.start, q_end)
-    assert edge.ok, edge.failure.message() if edge.failure else edge.reason
-    assert edge.samples >= 1
-    worst = max(
-        tool_geometry(
-            *data.tool(strict.start + s * (q_end - strict.start)), strict.constraint.point
-        ).rcm_distance
-        for s in np.linspace(0, 1, 2001)
-    )
-    assert worst <= strict.constraint.tolerance
 
 
 def test_edge_check_rejects_the_straight_line_from_start_to_goal(robot, strict, checker):

@@ -225,14 +225,16 @@ class Sim:
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         self.states, self.statuses, self.clocks = [], [], []
-        node.create_subscription(JointState, "/joint_states", self.states.append, 1000)
-        node.create_subscription(Clock, "/clock", self.clocks.append, 1000)
+        # Statuses first: the executor serves ready subscriptions in the order they were made, and
+        # at real_time_factor 0 the joint states and clock would always be ready before them.
         node.create_subscription(
             TrajectoryStatus,
             "/iiwa/trajectory_status",
             lambda msg: self.statuses.append(status_dict(msg)),
             self.latched,
         )
+        node.create_subscription(JointState, "/joint_states", self.states.append, 1000)
+        node.create_subscription(Clock, "/clock", self.clocks.append, 1000)
         self.trajectory_pub = node.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
         self.command_pub = node.create_publisher(
             Float64MultiArray, "/iiwa/joint_position_command", 10
