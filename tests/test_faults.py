@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -20,9 +21,10 @@ from test_sim_node import status_dict
 
 from rcm_msgs.msg import TrajectoryStatus
 from rcm_msgs.srv import PlanPath
+from rcm_planner.bag import BagReader
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
-from rcm_planner.core import load_problem
+from rcm_planner.core import JOINT_NAMES, load_problem
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -36,9 +38,7 @@ class System:
         self.client = RcmPlannerClient(node=ros_node)
         self.executor = self.client._executor
         self.states, self.statuses = [], []
-        ros_node.create_subscription(
-            JointState, "/joint_states", lambda m: self.states.append(time.monotonic()), 10
-        )
+        ros_node.create_subscription(JointState, "/joint_states", self._on_state, 10)
         ros_node.create_subscription(
             TrajectoryStatus,
             "/iiwa/trajectory_status",
@@ -46,6 +46,14 @@ class System:
             LATCHED,
         )
         self.watched: dict[str, subprocess.Popen] = {}
+
+    def _on_state(self, msg: JointState) -> None:
+        self.states.append(
+            (
+                time.monotonic(),
+                np.array([msg.position[list(msg.name).index(n)] for n in JOINT_NAMES]),
+            )
+        )
 
     def start(
         self, name: str, package: str, executable_name: str, *arguments: str
@@ -74,18 +82,47 @@ class System:
             assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
             self.executor.spin_once(timeout_sec=0.05)
 
-    def fresh_states(self) -> None:
-        """Wait for /joint_states from a running simulator."""
-        count = len(self.states)
-        self.spin_until(lambda: len(self.states) > count + 3, 60, "/joint_states")
+    def fresh_states(self, count: int = 3) -> None:
+        """Wait for `count` new /joint_states from a running simulator."""
+        seen = len(self.states)
+        self.spin_until(lambda: len(self.states) > seen + count, 60, f"{count} /joint_states")
 
     def wait_for_planner(self) -> None:
         self.spin_until(lambda: self.client.wait_for_server(timeout=0.2), 60, "/rcm_planner/plan")
 
-    def plan_and_execute(self, goal, seed: int) -> PlanPath.Response:
-        return self.client.plan(
-            goal=goal, planner="rrt_connect", seed=seed, execute=True, timeout=90
+    def plan_and_execute(self, goal, seed: int, timeout: float = 90):
+        """Plan and execute; checks that it really was: the response says so, the simulator
+        reported success after the request was sent, and the measured joint states end on the last
+        point."""
+        sent = len(self.statuses)
+        response = self.client.plan(
+            goal=goal, planner="rrt_connect", seed=seed, execute=True, timeout=timeout
         )
+        assert response.success and response.message.endswith("executed"), response.message
+        self.assert_executed(response, sent)
+        return response
+
+    def assert_executed(self, response, statuses_before: int) -> None:
+        self.spin_until(
+            lambda: any(s["state"] == "succeeded" for s in self.statuses[statuses_before:]),
+            10,
+            "the simulator's succeeded status for this request",
+        )
+        final = np.array(response.trajectory.points[-1].positions)
+        self.spin_until(
+            lambda: self.states and np.abs(self.states[-1][1] - final).max() < 5e-4,
+            10,
+            "measured joint states at the trajectory's last point",
+        )
+
+
+def assert_joint_states_without_gaps(bag, minimum: int = 50) -> None:
+    """The bag holds /joint_states, every one the simulator published while it recorded: their
+    publication sequence numbers follow one another."""
+    sequences = [m.sequence for m in BagReader(bag).messages(["/joint_states"])]
+    assert len(sequences) >= minimum, f"{len(sequences)} joint states in {bag}"
+    gaps = [(a, b) for a, b in zip(sequences[:-1], sequences[1:]) if b != a + 1]
+    assert not gaps, f"sequence gaps {gaps[:5]} in {bag}"
 
 
 @pytest.fixture
@@ -125,8 +162,7 @@ def test_killed_simulator_fails_the_execution_fast_and_a_new_one_is_served(syste
     # A new simulator (the robot back at its initial positions): the same planner serves it.
     system.start("sim", "iiwa_sim", "sim_node")
     system.fresh_states()
-    response = system.plan_and_execute(STRICT.goal, seed=6)
-    assert response.success and response.message.endswith("executed"), response.message
+    system.plan_and_execute(STRICT.goal, seed=6)
 
 
 def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, tmp_path):
@@ -142,14 +178,12 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
         60,
         "the recorder subscribed to /joint_states",
     )
-    response = system.plan_and_execute(STRICT.goal, seed=8)
-    assert response.success and response.message.endswith("executed"), response.message
+    system.plan_and_execute(STRICT.goal, seed=8)
 
     # The recorder killed mid-run: planner and simulator go on; the bag is repairable.
     system.kill("recorder")
     system.fresh_states()
-    response = system.plan_and_execute(STRICT.start, seed=9)
-    assert response.success and response.message.endswith("executed"), response.message
+    system.plan_and_execute(STRICT.start, seed=9)
     repair = subprocess.run(
         [sys.executable, "-m", "rcm_planner.cli", "bag", "repair", str(bag)],
         capture_output=True,
@@ -157,7 +191,7 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
         timeout=60,
     )
     assert repair.returncode == 0, repair.stdout + repair.stderr
-    assert (bag / "metadata.yaml").exists()
+    assert_joint_states_without_gaps(bag)
 
     # The planner restarted (SIGKILL, then a new process): the simulator runs on, the new planner
     # serves it.
@@ -170,15 +204,12 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
     # client would.
     for _attempt in range(8):
         try:
-            response = system.client.plan(
-                goal=STRICT.goal, planner="rrt_connect", seed=10, execute=True, timeout=6
-            )
+            system.plan_and_execute(STRICT.goal, seed=10, timeout=6)
             break
         except TimeoutError:
             system.alive()
     else:
         pytest.fail("the restarted planner did not answer 8 requests of 6 s each")
-    assert response.success and response.message.endswith("executed"), response.message
 
     # A recorder restarted records again beside them.
     second = tmp_path / "bag2"
@@ -191,6 +222,6 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
         60,
         "the new recorder recording /joint_states",
     )
-    system.fresh_states()
+    system.fresh_states(100)
     system.kill("recorder", signal.SIGINT)
-    assert (second / "metadata.yaml").exists()
+    assert_joint_states_without_gaps(second)

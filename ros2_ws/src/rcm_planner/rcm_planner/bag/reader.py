@@ -25,6 +25,7 @@ class BagMessage(NamedTuple):
     log_time: int  # ns since the epoch
     publish_time: int
     data: bytes  # CDR as received
+    sequence: int = 0  # the publisher's sequence number, where the recorder got one
 
 
 def topic_from_channel(channel: Channel, schema: Schema | None) -> Topic:
@@ -151,7 +152,11 @@ class BagReader:
                     topics, log_time_order=True, starting_at=start_time
                 ):
                     yield BagMessage(
-                        channel.topic, message.log_time, message.publish_time, message.data
+                        channel.topic,
+                        message.log_time,
+                        message.publish_time,
+                        message.data,
+                        message.sequence,
                     )
 
         return self._merged(read)
