@@ -18,9 +18,18 @@ class Output:
     def __init__(self, process):
         self.lines: queue.Queue = queue.Queue()
         self.seen: list[str] = []
-        threading.Thread(
+        self._reader = threading.Thread(
             target=lambda: [self.lines.put(line) for line in process.stdout], daemon=True
-        ).start()
+        )
+        self._reader.start()
+
+    def everything(self, timeout: float = 10) -> list[str]:
+        """Every line, once the output has ended (the process and its children are gone)."""
+        self._reader.join(timeout)
+        assert not self._reader.is_alive(), "the output did not end"
+        while not self.lines.empty():
+            self.seen.append(self.lines.get())
+        return self.seen
 
     def wait_for(self, text, timeout):
         """The first line, seen before or arriving within `timeout` s, that contains `text`."""
@@ -55,14 +64,34 @@ def bringup():
         process.wait()
 
 
-def test_sigint_stops_every_node(bringup):
+def children_of(pid: int) -> list[int]:
+    found = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(child) for child in found.split()]
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM])
+def test_one_signal_stops_every_node_without_escalation(bringup, stop_signal):
+    """Every node ends on the signal the bring-up passes on: none needs SIGTERM or SIGKILL."""
     process, output = bringup
     assert output.wait_for("ready", 30).startswith("[planner] ")
     output.wait_for("simulating", 30)
     assert any(line.startswith("[sim") for line in output.seen)
-    os.kill(process.pid, signal.SIGINT)
+    children = children_of(process.pid)
+    assert len(children) == 2, f"expected planner and simulator, found {children}"
+    os.kill(process.pid, stop_signal)
     assert process.wait(20) == 0
     output.wait_for("[bringup] stopping", 5)
+    assert not [pid for pid in children if alive(pid)], "nodes outlived the bring-up"
+    escalated = [line for line in output.everything() if "did not stop" in line]
+    assert not escalated, escalated
 
 
 def test_a_dying_node_stops_the_others_and_is_named(bringup):
