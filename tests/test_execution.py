@@ -1,25 +1,15 @@
 """Planner + simulator over DDS: a planned seed motion executed in MuJoCo keeps the RCM."""
 
-import tempfile
 import time
-from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 
-from iiwa_needle_description import mjcf
 from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
-
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 def spin_until(executor, condition, timeout, what):
@@ -79,21 +69,28 @@ def test_executed_seed_motion_keeps_the_rcm(system):
         assert executed < 1e-3  # projected plan: the executed error is the servo's tracking only
 
 
-def test_running_sim_kinematics_equal_pinocchio(system, ros_node):
-    """The description the running simulator publishes, loaded by Pinocchio and by MuJoCo, puts
-    the needle tip at the same place for the measured joint states."""
-    client, states = system
-    descriptions = []
-    ros_node.create_subscription(String, "/robot_description", descriptions.append, LATCHED)
-    spin_until(client._executor, lambda: descriptions, 20, "/robot_description")
-    with tempfile.TemporaryDirectory() as directory:
-        urdf = Path(directory) / "iiwa.urdf"
-        urdf.write_text(descriptions[0].data)
-        from_sim = RobotModel(urdf).create_data()
-        model = mjcf.build_model(urdf)
-    mj_data = mujoco.MjData(model)
-    ours = RobotModel().create_data()
-    for q in positions(states[-20:]):
-        _, tip = from_sim.tool(q)
-        np.testing.assert_allclose(mjcf.site_positions(model, mj_data, q)[1], tip, atol=1e-6)
-        np.testing.assert_allclose(ours.tool(q)[1], tip, atol=1e-6)
+def test_the_running_simulators_tool_matches_pinocchio(system):
+    """The live RCM error the running simulator computes from MuJoCo's tool sites, for a port
+    placed 2-3 cm off the motion (so every millimetre of a tool-frame mismatch shows), equals
+    Pinocchio's from the measured positions in the same feedback message."""
+    client, _ = system
+    strict = load_problem("seed_strict")
+    planned = client.plan(goal=strict.goal, planner="rrt_connect", seed=4)
+    assert planned.success, planned.message
+    port = strict.constraint.point + np.array([0.02, -0.01, 0.015])
+    assert client.execute(planned.trajectory, rcm_point=port, wait=False) is None
+    feedback = {}
+    deadline = time.monotonic() + 60
+    while not feedback or feedback[max(feedback)].progress < 0.9:
+        assert time.monotonic() < deadline, "no feedback near the trajectory's end within 60 s"
+        latest = client.execution_feedback()
+        if latest is not None:
+            feedback[latest.time_from_start] = latest
+        time.sleep(0.01)
+    assert client.execution_result().succeeded
+    assert len(feedback) >= 8, f"{len(feedback)} feedback messages"
+    data = RobotModel().create_data()
+    for message in feedback.values():
+        pinocchio = tool_geometry(*data.tool(np.array(message.positions)), port).rcm_distance
+        assert pinocchio > 5e-3
+        assert abs(message.rcm_error - pinocchio) < 1e-6, (message.rcm_error, pinocchio)

@@ -146,6 +146,8 @@ class Physics:
             mujoco.mj_step(model, data)
             self._check_goal()
             if step % self.publish_every == 0:
+                # mj_step placed the sites before integrating: place them at the new positions.
+                mujoco.mj_kinematics(model, data)
                 self._on_state(self.snapshot())
             # real_time_factor 0: no sleep; mj_step releases the GIL, so the executor still runs.
             if self.real_time_factor > 0.0:
