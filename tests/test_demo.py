@@ -4,9 +4,12 @@ plans with every planner, executes in MuJoCo, retracts, records, and writes its 
 import json
 import subprocess
 
+import numpy as np
+from rosbags.highlevel import AnyReader
+
 from rcm_planner.bag.reader import BagReader
 from rcm_planner.bringup import executable
-from rcm_planner.core import load_problem
+from rcm_planner.core import JOINT_NAMES, RcmPlanner, RobotModel, load_problem, tool_geometry
 
 
 def test_demo_runs_and_writes_its_report(tmp_path):
@@ -44,6 +47,53 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     counts = BagReader(out / "bag").counts
     assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1
+    recorded = executed_rcm_errors_from_bag(out / "bag")
+    assert len(recorded) == len(rows), recorded
+    for row, from_bag in zip(rows, recorded):
+        assert from_bag <= tolerance, (row["planner"], from_bag)
+        # The same motion, judged from the recorder's copy of the joint states (one 10 ms sample
+        # at the peak may differ between the demo's subscription and the recorder's).
+        assert abs(from_bag - row["max_executed_rcm_error"]) < 5e-5, (row, from_bag)
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def executed_rcm_errors_from_bag(bag) -> list[float]:
+    """Per seed motion (start to goal) the simulator executed, read back with rosbags: the worst
+    RCM error (Pinocchio) of the recorded joint states from its start stamp until 0.3 s after its
+    last point."""
+    problem = RcmPlanner().problem
+    motions, states = [], []
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == "/joint_states":
+                index = [list(message.name).index(name) for name in JOINT_NAMES]
+                states.append((_stamp(message.header), np.asarray(message.position)[index]))
+            elif connection.topic == "/iiwa/active_trajectory":
+                motions.append(seed_motion_window(message, problem))
+    data = RobotModel().create_data()
+    errors = []
+    for window in filter(None, motions):
+        inside = [q for t, q in states if window[0] <= t <= window[1]]
+        assert len(inside) > 50, (window, len(inside))
+        point = problem.constraint.point
+        errors.append(max(tool_geometry(*data.tool(q), point).rcm_distance for q in inside))
+    return errors
+
+
+def seed_motion_window(trajectory, problem) -> tuple[float, float] | None:
+    """(start, end + 0.3 s) of a trajectory from the problem's start to its goal (the seed
+    planners stop within their goal radius), else None."""
+    index = [list(trajectory.joint_names).index(name) for name in JOINT_NAMES]
+    first, last = (np.asarray(trajectory.points[k].positions)[index] for k in (0, -1))
+    if np.abs(first - problem.start).max() > 1e-3 or np.linalg.norm(last - problem.goal) > 0.1:
+        return None
+    duration = trajectory.points[-1].time_from_start
+    started = _stamp(trajectory.header)
+    return started, started + duration.sec + 1e-9 * duration.nanosec + 0.3
 
 
 def _passing_report():
