@@ -1,8 +1,10 @@
-"""The short variant of scripts/soak.py: one planner_node, many requests over DDS, 4 clients at
-once, time_limit honoured; no crash, no memory / thread / file-descriptor growth. (`python
-scripts/soak.py` runs the full 1000 requests.)"""
+"""The short variant of scripts/soak.py: one planner_node over DDS; 4 clients whose time-limited
+requests must be served at the same time and whose answers must be their own, a time limit kept,
+and no memory / thread / file-descriptor growth over 200 requests. (`python scripts/soak.py` runs
+1000.)"""
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,10 +12,11 @@ import pytest
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("soak", ROOT / "scripts/soak.py")
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+_spec = importlib.util.spec_from_file_location("soak", SCRIPTS / "soak.py")
 soak = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(soak)
+checks = sys.modules["soak_checks"]
 
 
 @pytest.fixture
@@ -25,23 +28,23 @@ def planner(processes, ros_node):
     assert process.poll() is None, "planner_node died:\n" + processes.log(process)
 
 
-def test_short_soak_concurrency_and_time_limit(planner, processes):
+def test_short_soak_overlap_own_answers_time_limit_and_memory(planner, processes):
     process, client = planner
     report = soak.soak(
         process.pid,
         client,
-        60,
+        200,
         clients=4,
-        per_client=4,
+        per_client=6,
         warmup=10,
-        time_limit=0.5,
+        time_limit=1.0,
         alive=lambda: process.poll() is None,
     )
     print(soak.summary(report))
     assert not report["failures"], soak.summary(report) + "\n" + processes.log(process)[-3000:]
-    assert report["answered"] == 60 and report["concurrent"]["answered"] == 16
-    # time_limit: the round trip a client sees, whatever the outcome
+    assert report["overlap"]["wall"] <= 1.5 and report["concurrent"]["answered"] == 24
     assert report["time_limit"]["round_trip"] <= report["time_limit"]["allowed"]
-    assert report["after"]["threads"] <= report["before"]["threads"] + soak.THREAD_SLACK
-    assert report["after"]["fds"] <= report["before"]["fds"] + soak.FD_SLACK
-    assert report["rss_growth_mb"] < 20
+    memory = report["memory"]
+    assert memory["answered"] == 200 and memory["rss_kb_per_request"] < 16.0
+    assert memory["after"]["threads"] <= memory["before"]["threads"] + checks.THREAD_SLACK
+    assert memory["after"]["fds"] <= memory["before"]["fds"] + checks.FD_SLACK
