@@ -15,6 +15,7 @@ import yaml
 from rclpy.serialization import deserialize_message
 from recorder_publishers import make_messages
 from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_bag_tools import rcm, validate_mcap
 
@@ -177,12 +178,17 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     stream = processes.start("stream", [sys.executable, PUBLISHERS, "stream"])
     bag = tmp_path / "killed"
     node = recorder(processes, tmp_path, ("output_dir", bag))
+    seen = []  # position[0] of the stream's messages, as this test receives them
+    ros.node.create_subscription(
+        JointState, "/joint_states", lambda m: seen.append(m.position[0]), 100
+    )
     ros.wait(ros.subscribed("/joint_states"), "recorder subscribed", watch=[stream, node])
-    time.sleep(2.5)  # some flushes (1 s apart) to keep
+    growth = FileGrowth(bag / "killed_0.mcap")
+    ros.wait(lambda: growth() >= 2, "two flushes to keep", watch=[stream, node])
     assert rcm(["bag", "repair", str(bag)]) == 1  # not while it is being recorded
     with pytest.raises(BagError, match="is being recorded"):
         BagReader(bag)
-    killed_at = time.time_ns()
+    published_at_kill = seen[-1]
     os.killpg(node.pid, signal.SIGKILL)
     node.wait(5)
     assert not (bag / "metadata.yaml").exists()
@@ -197,12 +203,26 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
             reader.deserialize(raw, connection.msgtype).position[0]
             for _, _, raw in reader.messages()
         ]
-        last = max(t for _, t, _ in reader.messages())
     assert len(counts) > 100 and counts == [
         counts[0] + k for k in range(len(counts))
     ]  # nothing missing
-    # Lost: at most what arrived since the last flush (1 s), plus the timer's slack.
-    assert killed_at - last < 1.3e9, f"lost the last {(killed_at - last) / 1e9:.2f} s"
+    # Lost: at most what arrived since the last flush (1 s at 100 Hz), plus the timer's slack.
+    lost = published_at_kill - counts[-1]
+    assert lost <= 130, f"lost the last {lost:.0f} messages"
+
+
+class FileGrowth:
+    """Called: how many times the file has grown since the first call (a flush each)."""
+
+    def __init__(self, path: Path):
+        self.path, self.size, self.count = path, None, 0
+
+    def __call__(self) -> int:
+        size = self.path.stat().st_size if self.path.exists() else 0
+        if self.size is not None and size > self.size:
+            self.count += 1
+        self.size = size
+        return self.count
 
 
 def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_path, processes, ros):

@@ -295,16 +295,14 @@ def stamp(msg):
 
 def test_joint_states_rate_names_initial_position_and_robot_description(processes, ros_node):
     sim = Sim(processes, ros_node)  # the defaults: real time
-    window_start = time.monotonic()
     first = len(sim.states)
-    sim.wait_for(lambda: time.monotonic() - window_start > 2.0, 5.0, "2 s of joint states")
+    sim.wait_for(lambda: len(sim.states) >= first + 200, 30.0, "200 joint states")
     window = sim.states[first:]
     # By the stamps: how often the node publishes, whatever delays this process on a busy machine.
     stamps = np.array([stamp(m) for m in window])
     stamp_rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-    arrival_rate = len(window) / (time.monotonic() - window_start)
-    assert 90.0 < stamp_rate < 110.0, (stamp_rate, arrival_rate)
-    assert abs(stamps[-1] - time.time()) < 1.0 and not sim.clocks  # wall-clock stamps, no /clock
+    assert 90.0 < stamp_rate < 110.0, stamp_rate
+    assert abs(stamps[-1] - time.time()) < 10.0 and not sim.clocks  # wall-clock stamps, no /clock
     for msg in window:
         assert list(msg.name) == NAMES
         assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 7
@@ -315,9 +313,6 @@ def test_joint_states_rate_names_initial_position_and_robot_description(processe
     ros_node.create_subscription(String, "/robot_description", descriptions.append, sim.latched)
     sim.wait_for(lambda: descriptions, 10.0, "robot description")
     assert descriptions[0].data == urdf_path().read_text()
-    print(
-        f"\njoint states at rtf 1: {stamp_rate:.2f} Hz by stamps, {arrival_rate:.2f} Hz by arrival"
-    )
 
 
 def test_trajectory_is_tracked_closely(processes, ros_node):

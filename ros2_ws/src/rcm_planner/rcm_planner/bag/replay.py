@@ -4,18 +4,22 @@ recorded receive time (scaled by the rate)."""
 
 from __future__ import annotations
 
+import threading
 import time
 
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..node_support import stop_on_signals
 from .definitions import DefinitionError, message_class
 from .reader import BagReader
 from .writer import Topic
 
 MATCH_SETTLE_TIME = 0.2  # s
+DELIVERY_WAIT = 2.0  # s for subscribers to acknowledge the last reliable messages before exit
 
 
 def replay_qos(topic: Topic) -> QoSProfile:
@@ -37,13 +41,19 @@ def replay_qos(topic: Topic) -> QoSProfile:
 class Player:
     """Publishers for the bag's topics (or `topics`) on `node`, and the timed playback."""
 
-    def __init__(self, node, reader: BagReader, topics: list[str] | None = None):
+    def __init__(
+        self,
+        node,
+        reader: BagReader,
+        topics: list[str] | None = None,
+        stop: threading.Event | None = None,
+    ):
         unknown = sorted(set(topics or ()) - set(reader.topics))
         if unknown:
             raise ValueError(
                 f"not in the bag: {', '.join(unknown)} (it has {', '.join(sorted(reader.topics))})"
             )
-        self.reader = reader
+        self.reader, self.stop = reader, stop or threading.Event()
         self.publishers, self.latched = {}, set()
         self.published = 0
         for name in topics or sorted(reader.topics):
@@ -64,16 +74,15 @@ class Player:
         """Waits until every replayed topic has a subscriber (at most `timeout` s)."""
         deadline = time.monotonic() + timeout
         while any(p.get_subscription_count() == 0 for p in self.publishers.values()):
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= deadline or self.stop.wait(0.01):
                 return False
-            time.sleep(0.01)
         # DDS matches each side on its own: a subscriber that has not yet matched us gets the first
         # messages only when the reliable protocol repairs them, tens of ms late.
-        time.sleep(MATCH_SETTLE_TIME)
+        self.stop.wait(MATCH_SETTLE_TIME)
         return True
 
     def play(self, rate: float = 1.0, start_offset: float = 0.0) -> None:
-        """One pass from `start_offset` s into the bag."""
+        """One pass from `start_offset` s into the bag, or until `stop` is set."""
         start = self.reader.start + int(start_offset * 1e9)
         if start_offset > 0:
             # What a late joiner would have got from the original latched publishers.
@@ -83,9 +92,16 @@ class Player:
         origin = time.monotonic()
         for message in self.reader.messages(self.publishers, start_time=start):
             delay = origin + (message.log_time - start) * 1e-9 / rate - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
+            if self.stop.wait(max(0.0, delay)):
+                return
             self._publish(message)
+
+    def deliver(self, timeout: float = DELIVERY_WAIT) -> bool:
+        """Waits until every subscriber acknowledged the reliable messages: a process that exits
+        right after its last publish would otherwise take it with it."""
+        return all(
+            p.wait_for_all_acked(Duration(seconds=timeout)) for p in self.publishers.values()
+        )
 
     def _publish(self, message) -> None:
         self.publishers[message.topic].publish(message.data)
@@ -109,28 +125,28 @@ def replay(
         raise ValueError(
             f"--start-offset {start_offset} s is past the end of the bag ({reader.duration:.3f} s)"
         )
+    stop = stop_on_signals()  # also from a background job, which inherits SIGINT ignored
     context = Context()
-    # Ctrl-C is a KeyboardInterrupt in the sleep between messages; nothing needs finalising.
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("rcm_replay", context=context)
     try:
-        player = Player(node, reader, topics)
-        if not player.wait_for_subscribers(wait):
+        player = Player(node, reader, topics, stop)
+        if not player.wait_for_subscribers(wait) and not stop.is_set():
             idle = [
                 name for name, p in player.publishers.items() if p.get_subscription_count() == 0
             ]
             node.get_logger().info(f"no subscriber yet on {', '.join(idle)}: playing anyway")
         node.get_logger().info(
-            f"replaying {len(player.publishers)} topics, "
-            f"{reader.duration - start_offset:.3f} s "
+            f"replaying {len(player.publishers)} topics, {reader.duration - start_offset:.3f} s "
             f"of the bag at rate {rate:g}"
         )
-        try:
+        player.play(rate, start_offset)
+        while loop and not stop.is_set():
             player.play(rate, start_offset)
-            while loop:
-                player.play(rate, start_offset)
-        except KeyboardInterrupt:
-            pass
+        if not stop.is_set() and not player.deliver():
+            node.get_logger().warning(
+                f"not every subscriber acknowledged the last messages within {DELIVERY_WAIT:g} s"
+            )
         return player.published
     finally:
         node.destroy_node()
