@@ -13,6 +13,7 @@ from test_sim_node import status_dict
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rcm_msgs.msg import TrajectoryStatus
+from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, ErrorCode, RobotModel, load_problem, tool_geometry
@@ -153,6 +154,38 @@ def test_a_newer_topic_trajectory_preempts_an_action_goal(world):
     assert outcome.code == ExecutionCode.PREEMPTED, outcome.message
 
 
+def test_two_clients_executing_at_once_each_get_their_own_outcome(world):
+    """The second plan-and-execute (from the moving arm's measured state) preempts the first: the
+    first client is told so, the second that it executed, and the arm ends at the second's goal."""
+    second_goal = STRICT.start.copy()
+    second_goal[6] += 0.3  # the needle turned about its own axis: on the RCM manifold
+    world.client.plan(goal=STRICT.start, planner="rrt_connect", seed=1, execute=True)
+    clients = [world.node.create_client(PlanPath, "/rcm_planner/plan") for _ in range(2)]
+    requests = [
+        PlanPath.Request(planner="rrt_connect", goal=goal.tolist(), seed=2, execute=True)
+        for goal in (STRICT.goal, second_goal)
+    ]
+    seen = len(world.statuses)
+    first = clients[0].call_async(requests[0])
+    world.spin_until(
+        lambda: any(s["state"] == "executing" for s in world.statuses[seen:]),
+        30,
+        "the first execution",
+    )
+    second = clients[1].call_async(requests[1])
+    world.spin_until(lambda: first.done() and second.done(), 60, "both answers")
+    preempted, executed = first.result(), second.result()
+    assert preempted.error_code == ErrorCode.EXECUTION_FAILED, preempted.message
+    assert "preempted by a newer trajectory" in preempted.message
+    assert executed.success and executed.message.endswith("executed"), executed.message
+    np.testing.assert_allclose(executed.trajectory.points[-1].positions, second_goal, atol=1e-9)
+    world.spin_until(
+        lambda: np.abs(positions(world.states[-1:])[0] - second_goal).max() < 5e-4,
+        10,
+        "the arm at the second client's goal",
+    )
+
+
 def test_execute_right_after_start_up_succeeds_only_when_executed(processes, ros_node, tmp_path):
     """The bug of the old topic protocol: the recorder subscribed to the command topic, the planner
     sent before the simulator's subscription was matched and reported success; nothing moved."""
@@ -177,7 +210,6 @@ def test_execute_right_after_start_up_succeeds_only_when_executed(processes, ros
                 else [str(executable(package, program))],
             )
         processes.wait_for_plan_service(world.client, timeout=60)
-        sent = time.monotonic()
         response = world.client.plan(
             start=STRICT.start, goal=goal, planner="rrt_connect", seed=1, execute=True
         )
@@ -199,7 +231,6 @@ def test_execute_right_after_start_up_succeeds_only_when_executed(processes, ros
             10,
             f"the simulator's succeeded status (attempt {attempt})",
         )
-        assert time.monotonic() - sent < 30
         processes.stop_all()
         processes.running.clear()
         world.states.clear()

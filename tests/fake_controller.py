@@ -1,0 +1,52 @@
+"""A controller that accepts every /iiwa/execute_trajectory goal and never ends it (no result, no
+feedback): what a hung controller looks like to the planner.
+
+    python fake_controller.py
+"""
+
+import signal
+import threading
+
+import rclpy
+from rclpy.action import ActionServer, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from rcm_msgs.action import ExecuteTrajectory
+
+
+def main() -> None:
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("hung_controller")
+
+    def hang(goal_handle):
+        print(
+            f"accepted a goal of {len(goal_handle.request.trajectory.points)} points", flush=True
+        )
+        stop.wait()
+        goal_handle.abort()
+        return ExecuteTrajectory.Result()
+
+    ActionServer(
+        node,
+        ExecuteTrajectory,
+        "/iiwa/execute_trajectory",
+        execute_callback=hang,
+        goal_callback=lambda _: GoalResponse.ACCEPT,
+        callback_group=ReentrantCallbackGroup(),
+    )
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    print("serving /iiwa/execute_trajectory", flush=True)
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
