@@ -90,8 +90,9 @@ def test_a_client_that_gives_up_leaves_the_node_serving(planner, ros_node):
 
 
 def test_rcm_error_follows_the_last_requests_constraint(planner, ros_node):
-    """With a port of its own (4 mm beside the default, on the patient's skin), /rcm_planner/rcm_error is the distance to
-    that port; a request with the default port (tolerance 0) brings it back."""
+    """With a port of its own (4 mm beside the default, on the patient's skin),
+    /rcm_planner/rcm_error is the distance to that port; a request with the default port
+    (tolerance 0) brings it back."""
     states = ros_node.create_publisher(JointState, "/joint_states", 10)
     state = JointState(name=list(JOINT_NAMES), position=STRICT.start.tolist())
     ros_node.create_timer(0.02, lambda: states.publish(state))

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcm_node_tools</exec_depend>
   <exec_depend>rcm_msgs</exec_depend>
   <exec_depend>iiwa_needle_description</exec_depend>
   <exec_depend>iiwa_sim</exec_depend>

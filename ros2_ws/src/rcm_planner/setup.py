@@ -24,8 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "rcm = rcm_planner.cli:main",
-            "planner_node = rcm_planner.planner_node:main",
-            "recorder_node = rcm_planner.recorder_node:main",
+            "planner_node = rcm_planner.nodes:planner_node",
+            "recorder_node = rcm_planner.nodes:recorder_node",
         ],
     },
 )

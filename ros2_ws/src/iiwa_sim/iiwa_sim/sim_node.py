@@ -53,9 +53,9 @@ from __future__ import annotations
 
 import itertools
 import math
-import signal
 import sys
 import threading
+import time
 
 import numpy as np
 import rclpy
@@ -82,6 +82,13 @@ from iiwa_needle_description import (
     urdf_path,
 )
 from rcm_msgs.msg import TrajectoryStatus
+from rcm_node_tools import (
+    SPIN_TIMEOUT,
+    AlreadyRunning,
+    claim_domain,
+    refuse_if_served,
+    stop_on_signals,
+)
 
 from .execution import (
     ExecuteTrajectoryMessages,
@@ -110,7 +117,6 @@ PARAMETERS = {  # name: (default, description); a type instead of a default: uns
         "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none",
     ),
 }
-SPIN_TIMEOUT = 0.1  # s: the longest the executor waits before it checks for a stop
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
@@ -141,6 +147,8 @@ def _publish_every(physics_rate: float, publish_rate: float, logger) -> int:
 class SimNode(Node):
     def __init__(self):
         super().__init__("sim_node")
+        joined = time.monotonic()
+        self._domain_lock = claim_domain("simulator")
         value = self._declare_parameters()
         self._rtf, self._publish_clock = value["real_time_factor"], value["publish_clock"]
         if not (math.isfinite(self._rtf) and self._rtf >= 0.0):
@@ -167,6 +175,8 @@ class SimNode(Node):
         self._goal_ids, self._ids_lock = itertools.count(1), threading.Lock()
         self._submitted: dict[int, JointTrajectory] = {}  # trajectory goals not yet started
         self.running = True
+        action = ExecuteTrajectoryMessages.name
+        refuse_if_served(self, f"{action}/_action/send_goal", "simulator", joined)
         self._create_interfaces()
         self.get_logger().info(
             f"simulating {urdf_path().name} at {value['physics_rate']:g} Hz, real_time_factor "
@@ -355,28 +365,13 @@ class SimNode(Node):
         )
 
 
-def stop_on_signals() -> threading.Event:
-    """Set by SIGINT or SIGTERM: the node then stops between two callbacks. Later ones are ignored
-    (Python's own exit would otherwise restore the default handler: killed while finishing)."""
-    stop = threading.Event()
-
-    def on_signal(*_) -> None:
-        stop.set()
-        for ignored in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(ignored, signal.SIG_IGN)
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
-    return stop
-
-
-def main(args: list[str] | None = None) -> int:
+def main(args: list[str] | None = None, stop: threading.Event | None = None) -> int:
     # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
-    stop = stop_on_signals()
+    stop = stop or stop_on_signals()  # rcm_node_tools.run_node installs it first
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = SimNode()
-    except (ValueError, OSError, ParameterException, DescriptionError) as error:
+    except (ValueError, OSError, ParameterException, DescriptionError, AlreadyRunning) as error:
         rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {error}")
         rclpy.try_shutdown()
         return 1

@@ -234,7 +234,47 @@ def home_params() -> dict:
     return {"initial_positions": problem.home.tolist()}
 
 
+# What one bring-up per ROS domain serves: a second one would answer the same requests and mix two
+# robots' joint states.
+SINGLE_INSTANCE = (
+    ("/rcm_planner/plan", "planner"),
+    ("/iiwa/execute_trajectory/_action/send_goal", "simulator"),
+)
+
+
+def domain_taken() -> str:
+    """Why this ROS domain has no room for a bring-up (a planner or simulator is already on its
+    graph), or ""."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    from rcm_node_tools import AlreadyRunning, claim_domain, refuse_if_served
+
+    try:
+        for _, what in SINGLE_INSTANCE:
+            claim_domain(what).close()  # only a look: the node takes it
+    except AlreadyRunning as error:
+        return str(error)
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(f"rcm_bringup_{os.getpid()}", context=context)
+    joined = time.monotonic()
+    try:
+        for service, what in SINGLE_INSTANCE:
+            refuse_if_served(node, service, what, joined)
+        return ""
+    except AlreadyRunning as error:
+        return str(error)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 def main(args) -> int:
+    if reason := domain_taken():
+        print(f"rcm bringup: error: {reason}", file=sys.stderr)
+        return 1
     try:
         nodes = standard_nodes(
             args.real_time_factor,
@@ -254,13 +294,27 @@ def main(args) -> int:
     return code
 
 
+def real_time_factor(text: str) -> float:
+    """--real-time-factor, checked before anything starts (the simulator's own rule)."""
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"must be >= 0 (0 = as fast as possible), not {text}")
+    return value
+
+
 def add_command(subparsers) -> None:
     bringup = subparsers.add_parser(
         "bringup", help="start simulator, planner and recorder; Ctrl-C stops all"
     )
     bringup.add_argument(
         "--real-time-factor",
-        type=float,
+        type=real_time_factor,
         default=1.0,
         help="simulator speed (0 = as fast as possible)",
     )

@@ -1,13 +1,7 @@
-"""What the project's nodes share: their settings as declared ROS parameters, and a main loop that
-stops cleanly on SIGINT / SIGTERM however many arrive (rclpy's own handlers raise
-KeyboardInterrupt wherever the main thread happens to be, also inside destroy_node)."""
+"""What the planner package's nodes share beyond rcm_node_tools: their settings as declared ROS
+parameters, and the command line of a companion node."""
 
 from __future__ import annotations
-
-import signal
-import threading
-
-SPIN_TIMEOUT = 0.1  # s: the longest an executor waits before it checks for a stop
 
 
 def _flatten(prefix: str, values: dict) -> dict:
@@ -46,26 +40,6 @@ def declare_settings(node):
     if unknown:
         raise ValueError(f"unknown parameters {sorted(unknown)} (see config/planner_node.yaml)")
     return PlannerSettings.from_dict(_nest(values))
-
-
-def stop_on_signals() -> threading.Event:
-    """Set by SIGINT or SIGTERM: the node then stops between two callbacks. Later ones are ignored
-    (Python's own exit would otherwise restore the default handler: killed while finishing)."""
-    stop = threading.Event()
-
-    def on_signal(*_) -> None:
-        stop.set()
-        for ignored in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(ignored, signal.SIG_IGN)
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
-    return stop
-
-
-def spin_until(executor, stop: threading.Event) -> None:
-    while not stop.is_set():
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
 
 
 def without_node_name(argv: list[str]) -> list[str]:

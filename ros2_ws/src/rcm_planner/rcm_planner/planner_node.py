@@ -36,6 +36,13 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from rcm_msgs.srv import PlanInsertion, PlanPath
+from rcm_node_tools import (
+    AlreadyRunning,
+    claim_domain,
+    refuse_if_served,
+    spin_until,
+    stop_on_signals,
+)
 
 from .conversions import constraint_from_msg, metrics_to_msg, trajectory_to_msg
 from .core import (
@@ -48,7 +55,7 @@ from .core import (
 from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
-from .node_support import declare_settings, spin_until, stop_on_signals, without_node_name
+from .node_support import declare_settings, without_node_name
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -64,6 +71,8 @@ class PlannerNode(Node):
         """state_listener_args: the command line's ROS arguments for the companion node that takes
         the joint states (without the node-name remap, which would give it this node's name)."""
         super().__init__("planner_node")
+        joined = time.monotonic()
+        self._domain_lock = claim_domain("planner")
         self.planner = RcmPlanner(declare_settings(self))
         self.insertion = InsertionPlanner(self.planner)
         self.robot = self.planner.robot
@@ -96,6 +105,7 @@ class PlannerNode(Node):
         self.state_listener.create_subscription(
             JointState, "/joint_states", self._on_joint_state, 10
         )
+        refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
         self.create_service(
             PlanInsertion,
@@ -323,14 +333,15 @@ class PlannerNode(Node):
         return float("inf") if state is None else time.monotonic() - state[0]
 
 
-def main(args=None) -> int:
+def main(args=None, stop: threading.Event | None = None) -> int:
     argv = sys.argv if args is None else args
     # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
-    stop = stop_on_signals()
+    stop = stop or stop_on_signals()  # rcm_node_tools.run_node installs it first
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = PlannerNode(without_node_name(argv))
-    except ValueError as error:  # bad parameters or problem file: one clear line, no traceback
+    except (ValueError, AlreadyRunning) as error:  # bad parameters, a problem file, a second one:
+        # one clear line, no traceback
         rclpy.logging.get_logger("planner_node").fatal(f"cannot start: {error}")
         rclpy.try_shutdown()
         return 1

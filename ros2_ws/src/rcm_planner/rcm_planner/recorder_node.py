@@ -11,7 +11,9 @@ chunk flushed before it stays readable (`rcm bag repair`).
 from __future__ import annotations
 
 import functools
+import shutil
 import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -28,9 +30,10 @@ from rclpy.subscription import Subscription
 from rclpy.validate_topic_name import validate_topic_name
 from std_srvs.srv import Trigger
 
+from rcm_node_tools import stop_on_signals
+
 from .bag.definitions import DefinitionError, message_class, message_definition, type_hash
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriter, Topic, qos_profile
-from .node_support import stop_on_signals
 
 DEFAULT_TOPICS = [
     "/joint_states",
@@ -169,15 +172,22 @@ class RecorderNode(Node):
         return path
 
     def stop(self) -> tuple[Path, int]:
-        """Finalises the bag (summary, metadata.yaml); returns its path and message count."""
+        """Finalises the bag (summary, metadata.yaml); returns its path and message count. A bag
+        without messages (e.g. a bring-up that failed at start) is removed: it would only become
+        the "latest" bag."""
         writer = self._detach()
         try:
             metadata = writer.close()
         except BagError:
             writer.abort()
             raise
-        self.get_logger().info(f"recorded {metadata['message_count']} messages to {writer.path}")
-        return writer.path, metadata["message_count"]
+        count = metadata["message_count"]
+        if count == 0:
+            shutil.rmtree(writer.path, ignore_errors=True)
+            self.get_logger().info(f"nothing recorded: removed the empty bag {writer.path}")
+        else:
+            self.get_logger().info(f"recorded {count} messages to {writer.path}")
+        return writer.path, count
 
     def _detach(self) -> BagWriter:
         """Ends the recording: no more subscriptions; returns the bag to finish."""
@@ -294,19 +304,22 @@ class RecorderNode(Node):
             return response
         try:
             path, count = self.stop()
-            response.success, response.message = True, f"{count} messages in {path}"
+            response.success = True
+            response.message = (
+                f"{count} messages in {path}" if count else f"nothing recorded in {path}: removed"
+            )
         except BagError as error:
             response.message = f"cannot finish the bag: {error}"
             self.get_logger().error(response.message)
         return response
 
 
-def main(args=None):
+def main(args=None, stop: threading.Event | None = None) -> int:
     # Ctrl-C and SIGTERM end the spin between two callbacks, never inside one, and the bag is
     # finalised while the node is still up (rclpy's own handlers would invalidate the context
     # under a running callback).
     # Before rclpy.init: rclpy restores the handlers it found at init when it shuts down.
-    stop = stop_on_signals()
+    stop = stop or stop_on_signals()  # rcm_node_tools.run_node installs it first
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = RecorderNode()

@@ -13,7 +13,8 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from ..node_support import stop_on_signals
+from rcm_node_tools import stop_on_signals
+
 from .definitions import DefinitionError, message_class
 from .reader import BagReader
 from .writer import Topic

@@ -1,0 +1,11 @@
+"""The nodes' console scripts: signals handled before the nodes' heavy imports (rcm_node_tools)."""
+
+from rcm_node_tools import run_node
+
+
+def planner_node() -> int:
+    return run_node("rcm_planner.planner_node")
+
+
+def recorder_node() -> int:
+    return run_node("rcm_planner.recorder_node")
