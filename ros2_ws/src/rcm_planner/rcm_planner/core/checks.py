@@ -9,6 +9,7 @@ segment, not only at samples. The bounds come from the robot model (RobotModel.m
 
 from __future__ import annotations
 
+import copy
 import math
 import threading
 from dataclasses import dataclass
@@ -99,6 +100,26 @@ class ValidityChecker:
         self._local = threading.local()
         self._build_rows()
         self._build_collision_model()
+
+    def for_port(self, constraint: RcmConstraint) -> ValidityChecker:
+        """The same checks at another port. A port differing in point and normal only shares
+        the rows, pairs and collision model (their limits and motion bounds depend on the
+        tolerance, safety radius and tilt alone), which makes it some 100x cheaper than a new
+        checker: the port reachability map builds one per surface point."""
+        same = (self.constraint.tolerance, self.constraint.safety_radius, self.constraint.max_tilt)
+        if (constraint.tolerance, constraint.safety_radius, constraint.max_tilt) != same or (
+            constraint.has_orientation != self.constraint.has_orientation
+        ):
+            return ValidityChecker(
+                self.robot, constraint, self.settings, self.obstacles, self.min_edge_step
+            )
+        at_port = self.patient is not None and self.settings.needle == "through_port"
+        if at_port and (violation := port_violation(self.patient, constraint)):
+            raise ConstraintError(violation)
+        twin = copy.copy(self)
+        twin.constraint = constraint
+        twin._local = threading.local()  # the measure cache is the old port's
+        return twin
 
     # -- set-up -------------------------------------------------------------------------------
     def _build_rows(self) -> None:
@@ -280,6 +301,14 @@ class ValidityChecker:
         if self.settings.joint_limits and np.any(self._limits_margin(q) < 0):
             return False
         return bool(np.all(self._measure(q)[1] >= 0.0))
+
+    def worst_margin(self, q) -> float:
+        """The smallest margin of all checks at q (< 0: q is invalid), in the checks' own units."""
+        q = self._validate_shape(q)
+        margins = self._measure(q)[1]
+        if self.settings.joint_limits:
+            margins = np.concatenate([margins, self._limits_margin(q)])
+        return float(np.min(margins)) if margins.size else math.inf
 
     def check(self, q) -> CheckReport:
         """Every check at q, by name with value, limit and margin."""

@@ -21,16 +21,16 @@ it can leave along (rcm_motion, retraction, departure).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from .axis_search import AxisSearch, AxisTrial, insertion_axes
 from .checks import NEEDLE_MODES, CheckReport
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
-from .insertion_line import StraightLines, insertion_axes
+from .insertion_line import StraightLines
 from .metrics import PlanMetrics
 from .phases import InsertionResult, compose
 from .pipeline import PlanRequest, RcmPlanner
@@ -40,7 +40,9 @@ from .search import PlanningTask
 from .space import ConstrainedSpace
 
 MAX_APPROACH_DISTANCE = 0.5  # m
-APPROACH_RESTARTS = 8  # random IK restarts per axis, after the seeds (start, pose continuation)
+APPROACH_RESTARTS = 8  # random IK restarts per retraction axis, after the start
+# Of a request's time_limit: the axis search stops there, leaving the rest to the motions.
+AXIS_SEARCH_SHARE = 0.6
 FREE_SPACE_PLANNER = "rrt_connect"
 
 
@@ -164,9 +166,7 @@ class InsertionPlanner:
 
     # -- phases --------------------------------------------------------------------------------
     def _insertion(self, job: _Job):
-        report = job.checkers["outside"].check(job.start)
-        if not report.ok:
-            raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, job))
+        self._check_start_outside(job)
         line, axis = self._insertion_line(job)
         phases = [
             ("approach", *self._free_motion(job, job.start, line[0], "the approach pose")),
@@ -189,41 +189,30 @@ class InsertionPlanner:
         return phases, axis
 
     def _insertion_line(self, job: _Job) -> tuple[np.ndarray, np.ndarray]:
-        """The first insertion axis (normal, then tilted rings) with an approach pose and a
-        straight line from it to the depth: the line's configurations and the axis."""
-        constraint, approach = job.constraint, job.approach
-        rng = np.random.default_rng(job.seed if job.seed else None)
-        reasons, tilt, inward = [], 0.0, -constraint.outward_normal
-        for axis in insertion_axes(constraint):
-            if reasons and time.perf_counter() > job.deadline:
-                break
-            tilt = max(tilt, math.acos(max(-1.0, min(1.0, float(axis @ inward)))))
-            target = constraint.point - approach * axis
-            seeds = [
-                q
-                for q in (job.lines.pose_continuation(job.start, target, axis), job.start)
-                if q is not None
-            ]
-            ik = solve_tip_ik(
-                job.checkers["outside"], target, seeds, rng, random_restarts=APPROACH_RESTARTS
-            )
-            if ik.q is None:
-                reasons.append(f"approach pose: {ik.reason}")
-                continue
-            try:
-                return job.lines.line(ik.q, constraint.point, axis, -approach, job.depth), axis
-            except PlanError as error:
-                reasons.append(f"insertion: {error}")
-        tried = f"{len(reasons)} insertion ax{'i' if len(reasons) == 1 else 'e'}s"
-        raise PlanError(
-            ErrorCode.PORT_UNREACHABLE,
-            f"port unreachable along {tried} tilted up to {math.degrees(tilt):.0f} "
-            "deg from the inward "
-            f"normal (rcm.max_tilt {math.degrees(constraint.max_tilt):.0f} deg, "
-            "approach_distance "
-            f"{approach:g} m, insertion_depth {job.depth:g} m); along the normal: "
-            f"{reasons[0]}",
+        """The insertion axis search's first axis with an approach pose and a straight line from
+        it to the depth (axis_search.py): the line's configurations and the axis."""
+        trial = self.search(job).run()
+        return trial.line, trial.axis
+
+    def search(self, job: _Job) -> AxisSearch:
+        """The insertion axis search of a job, within AXIS_SEARCH_SHARE of its time limit."""
+        return AxisSearch(
+            job.lines,
+            job.constraint,
+            job.approach,
+            job.depth,
+            job.start,
+            np.random.default_rng(job.seed if job.seed else None),
+            deadline=job.started + AXIS_SEARCH_SHARE * (job.deadline - job.started),
+            time_limit=job.deadline - job.started,
         )
+
+    def find_insertion(self, request: InsertionRequest) -> AxisTrial:
+        """Only the axis search of an insertion request (no motions): its trial with the approach
+        pose and the line, what the port map asks at every surface point. Raises PlanError."""
+        job = self._job(request, time.perf_counter())
+        self._check_start_outside(job)
+        return self.search(job).run()
 
     def _retraction(self, job: _Job):
         report = job.checkers["through_port"].check(job.start)
@@ -299,6 +288,11 @@ class InsertionPlanner:
             "along an axis within rcm.max_tilt of the inward normal it could turn "
             "to under the RCM",
         )
+
+    def _check_start_outside(self, job: _Job) -> None:
+        report = job.checkers["outside"].check(job.start)
+        if not report.ok:
+            raise PlanError(ErrorCode.INVALID_START, self._start_outside_message(report, job))
 
     def _start_outside_message(self, report: CheckReport, job: _Job) -> str:
         if job.checkers["through_port"].check(job.start).ok:

@@ -1,26 +1,22 @@
-"""The straight needle motions of insertion and retraction: the candidate insertion axes, the
-configurations that keep the tip on a line through the port (minimum-norm IK steps) and the checks
-of such a line. The phase planner (insertion.py) strings them together with free-space motions.
+"""The straight needle motions of insertion and retraction: the configurations that keep the tip on
+a line through the port (minimum-norm IK steps) and the checks of such a line. The insertion axis
+search (axis_search.py) tries them; the phase planner (insertion.py) strings them together with
+free-space motions.
 """
 
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
 from . import native
 from .checks import CheckReport, ValidityChecker
-from .constraint import RcmConstraint
 from .ik import track_tip
 from .requests import ErrorCode, PlanError
 from .robot import RobotData, RobotModel
 
-TILT_STEP = math.radians(
-    15.0
-)  # rings of tilted insertion axes tried when the normal is not reachable
-AZIMUTHS = 6  # axes per ring
-MAX_AXES = 25  # insertion axes tried at most: the normal and four rings (to 60 deg)
 LINE_TOLERANCE = 1e-9  # m: IK residual of every configuration on the insertion line
 LINE_ITERATIONS = 20
 CONTINUATION_STEPS = 20  # tool poses between the start's and the approach pose's (IK seed)
@@ -70,25 +66,6 @@ def unit_perpendiculars(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first, np.cross(axis, first)
 
 
-def insertion_axes(constraint: RcmConstraint) -> list[np.ndarray]:
-    """Candidate insertion directions (base -> tip): the inward normal first, then rings of tilted
-    ones up to max_tilt (the half-space check alone allows no tilt here: a grazing needle is no
-    insertion)."""
-    inward = -constraint.outward_normal
-    axes = [inward]
-    first, second = unit_perpendiculars(inward)
-    tilt = TILT_STEP
-    while tilt <= constraint.max_tilt + 1e-9 and len(axes) < MAX_AXES:
-        for k in range(AZIMUTHS):
-            turn = 2.0 * math.pi * (k + 0.5 * (round(tilt / TILT_STEP) % 2)) / AZIMUTHS
-            axes.append(
-                math.cos(tilt) * inward
-                + math.sin(tilt) * (math.cos(turn) * first + math.sin(turn) * second)
-            )
-        tilt += TILT_STEP
-    return axes[:MAX_AXES]
-
-
 class StraightLines:
     """Lines of one request: `checkers` maps the needle modes (through_port, outside, on_axis) to
     the request's checkers; `step` [m] is the tip travel between solved configurations."""
@@ -96,14 +73,37 @@ class StraightLines:
     def __init__(self, robot: RobotModel, checkers: dict, step: float, kernel=None):
         """kernel: the planner's KernelBackend (None: the Python reference)."""
         self.robot, self.checkers, self.step, self.kernel = robot, checkers, step, kernel
+        self._data = RobotData(robot)
+
+    @cached_property
+    def approach_checker(self):
+        """The checks of an approach pose (needle outside), in the kernel when there is one."""
+        outside = self.checkers["outside"]
+        return outside if self.kernel is None else self.kernel.checker(outside)
+
+    def track(self, q, target, anchor, *, tolerance: float, iterations: int, damping=1e-10):
+        """ik.track_tip (the tip at target, the axis through anchor), in the kernel when there
+        is one: (configuration, residual [m])."""
+        if self.kernel is not None:
+            return self.approach_checker.track_tip(
+                q, target, anchor, tolerance=tolerance, iterations=iterations, damping=damping
+            )
+        return track_tip(
+            self._data,
+            q,
+            target,
+            anchor,
+            tolerance=tolerance,
+            iterations=iterations,
+            damping=damping,
+        )
 
     def pose_continuation(self, start, tip_target, axis) -> np.ndarray | None:
         """An IK seed for the approach pose connected to the start: the tool pose moved in steps
         from the start's to the target's (tip on a straight line, axis turned about one fixed
         direction), each solved from the last. Random restarts land in far-off postures (flipped
         wrists)."""
-        data = RobotData(self.robot)
-        base, tip = data.tool(start)
+        base, tip = self._data.tool(start)
         start_axis = (tip - base) / np.linalg.norm(tip - base)
         turn = np.cross(start_axis, axis)
         angle = math.atan2(float(np.linalg.norm(turn)), float(start_axis @ axis))
@@ -122,8 +122,7 @@ class StraightLines:
                 + turn * float(turn @ start_axis) * (1.0 - math.cos(a))
             )
             target = tip + fraction * (tip_target - tip)
-            q, residual = track_tip(
-                data,
+            q, residual = self.track(
                 q,
                 target,
                 target - 0.3 * direction,

@@ -143,6 +143,14 @@ class NativeChecker:
     def is_valid(self, q) -> bool:
         return self._call(self.native.is_valid, self._q(q))
 
+    def worst_margin(self, q) -> float:
+        """ValidityChecker.worst_margin in the kernel."""
+        q = self._q(q)
+        margins = self.measure(q)[1]
+        if self.checker.settings.joint_limits:
+            margins = np.concatenate([margins, q - self.robot.lower, self.robot.upper - q])
+        return float(np.min(margins)) if margins.size else np.inf
+
     def is_valid_many(self, configurations) -> np.ndarray:
         qs = np.asarray(configurations, dtype=float)
         if qs.ndim != 2 or qs.shape[1] != self.robot.nq:

@@ -93,7 +93,13 @@ class RcmPlanner:
                 f"got {margin}"
             )
         self._default_checkers = {
-            mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES
+            mode: ValidityChecker(
+                self.robot,
+                self.problem.constraint,
+                replace(self.checks, needle=mode),
+                self.problem.obstacles,
+            )
+            for mode in NEEDLE_MODES
         }
         self._default_search_checker = self._search_checker(self.problem.constraint)
         self.kernel = KernelBackend(self) if self.settings.kernel == "native" else None
@@ -137,9 +143,7 @@ class RcmPlanner:
         return self._checker(constraint, needle)
 
     def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
-        return ValidityChecker(
-            self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles
-        )
+        return self._default_checkers[needle].for_port(constraint)
 
     def _search_checker(self, constraint: RcmConstraint) -> ValidityChecker:
         margin = self.settings.execution_margin
