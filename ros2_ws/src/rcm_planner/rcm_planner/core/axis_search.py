@@ -57,16 +57,15 @@ def cone_axes(inward: np.ndarray, max_tilt: float, step: float) -> list[np.ndarr
     then rings of increasing tilt (the last one on the edge), no two neighbours more than about
     `step` apart; successive rings are turned by half a spacing."""
     first, second = unit_perpendiculars(inward)
-    axes = [np.asarray(inward, dtype=float)]
+    axes = [np.asarray(inward, dtype=float)[None]]
     rings = math.ceil(max_tilt / step - 1e-9) if max_tilt > 0.0 else 0
     for ring in range(1, rings + 1):
         tilt = max_tilt * ring / rings
         count = max(3, math.ceil(2.0 * math.pi * math.sin(tilt) / step))
-        for k in range(count):
-            turn = 2.0 * math.pi * (k + 0.5 * (ring % 2)) / count
-            sideways = math.cos(turn) * first + math.sin(turn) * second
-            axes.append(math.cos(tilt) * inward + math.sin(tilt) * sideways)
-    return axes
+        turns = 2.0 * math.pi * (np.arange(count) + 0.5 * (ring % 2)) / count
+        sideways = np.cos(turns)[:, None] * first + np.sin(turns)[:, None] * second
+        axes.append(math.cos(tilt) * inward + math.sin(tilt) * sideways)
+    return list(np.vstack(axes))
 
 
 def insertion_axes(constraint: RcmConstraint) -> list[np.ndarray]:
@@ -170,6 +169,7 @@ class AxisSearch:
         self.edge = max(0.0, constraint.max_tilt - TILT_MARGIN)
         self.reach = WristReach.of(lines.robot)
         self.trials: list[AxisTrial] = []
+        self._tried = np.zeros((0, 3))  # the trials' axes, row by row (grown in blocks)
         self._posed: list[AxisTrial] = []  # trials with a converged approach pose
 
     def run(self) -> AxisTrial:
@@ -182,7 +182,7 @@ class AxisSearch:
         for _ in range(REFINE_LEVELS):
             spacing /= 2.0
             closest = sorted(self.trials, key=lambda t: t.rank, reverse=True)[:REFINE_CANDIDATES]
-            for parent in closest:
+            for parent in filter(lambda t: self._may_reach(t, spacing), closest):
                 for axis in self._around(parent.axis, spacing):
                     if (trial := self._try(axis, spacing, parent)).line is not None:
                         return trial
@@ -193,6 +193,9 @@ class AxisSearch:
             raise self._refusal(timed_out=True)
         trial = AxisTrial(axis, spacing)
         seeds = self._seeds(axis, parent, first=not self.trials)
+        if len(self.trials) == len(self._tried):
+            self._tried = np.vstack([self._tried, np.zeros((len(self._tried) + 64, 3))])
+        self._tried[len(self.trials)] = axis
         self.trials.append(trial)
         point = self.constraint.point
         target = point - self.approach * axis
@@ -261,9 +264,16 @@ class AxisSearch:
             turn = math.pi * k / 3.0
             sideways = math.cos(turn) * first + math.sin(turn) * second
             candidate = self._into_cone(math.cos(spacing) * axis + math.sin(spacing) * sideways)
-            tried = np.array([t.axis for t in self.trials])
+            tried = self._tried[: len(self.trials)]
             if float(np.max(tried @ candidate)) < math.cos(spacing / 2.0):
                 yield candidate
+
+    def _may_reach(self, trial: AxisTrial, spacing: float) -> bool:
+        """Whether an axis within `spacing` of the trial's may be in reach: turning the needle
+        about the port by that angle moves the wrist centre by at most its lever times it."""
+        if trial.stage != Stage.OUT_OF_REACH:
+            return True
+        return -trial.value <= (self.approach + self.reach.behind_tip) * spacing
 
     def _into_cone(self, axis: np.ndarray) -> np.ndarray:
         if tilt_of(axis, self.inward) <= self.edge:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .axis_search import AxisSearch, AxisTrial, insertion_axes
+from .axis_search import AxisSearch, insertion_axes
 from .checks import NEEDLE_MODES, CheckReport
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
@@ -207,12 +207,12 @@ class InsertionPlanner:
             time_limit=job.deadline - job.started,
         )
 
-    def find_insertion(self, request: InsertionRequest) -> AxisTrial:
-        """Only the axis search of an insertion request (no motions): its trial with the approach
-        pose and the line, what the port map asks at every surface point. Raises PlanError."""
+    def axis_search(self, request: InsertionRequest) -> AxisSearch:
+        """The insertion axis search of a request (validated, the start checked), not yet run:
+        what the port map asks at every surface point, without the motions. Raises PlanError."""
         job = self._job(request, time.perf_counter())
         self._check_start_outside(job)
-        return self.search(job).run()
+        return self.search(job)
 
     def _retraction(self, job: _Job):
         report = job.checkers["through_port"].check(job.start)
