@@ -44,6 +44,7 @@ from .space import ConstrainedSpace
 # limit.
 SEARCH_SHARE = 0.75
 SHORTCUT_SHARE = 0.85
+ROUNDING = 1e-12  # rad: how far a trajectory's points may stray past a joint limit by rounding
 
 
 @dataclass(frozen=True)
@@ -258,7 +259,10 @@ class RcmPlanner:
         `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). Returns the trajectory, the search and
         its time. The compiled kernel does it all, unless settings.kernel is python."""
         if self.kernel is not None:
-            return self.kernel.search_and_time(name, space, task, started, what)
+            trajectory, search, search_time = self.kernel.search_and_time(
+                name, space, task, started, what
+            )
+            return self._within_limits(trajectory), search, search_time
         time_limit = task.time_limit
         search_limit = max(1e-6, SEARCH_SHARE * time_limit - (time.perf_counter() - started))
         search = PLANNER_CLASSES[name](
@@ -292,9 +296,9 @@ class RcmPlanner:
     ) -> TimedTrajectory:
         """time_parameterize with the node's velocity / acceleration limits and period."""
         if self.kernel is not None:
-            return self.kernel.time_path(space.checker, path, **tip_limits)
+            return self._within_limits(self.kernel.time_path(space.checker, path, **tip_limits))
         robot = self.robot
-        return time_parameterize(
+        trajectory = time_parameterize(
             space,
             path,
             robot.velocity_limit * self.settings.velocity_scale,
@@ -302,6 +306,17 @@ class RcmPlanner:
             self.settings.trajectory_period,
             **tip_limits,
         )
+        return self._within_limits(trajectory)
+
+    def _within_limits(self, trajectory: TimedTrajectory) -> TimedTrajectory:
+        """The trajectory without its points' rounding past a joint limit: a path resting on a
+        limit (IK clips to it) samples to points 1e-16 rad beyond it, and the simulator refuses
+        every point beyond a limit. Anything larger is left as it is, for the checks to find."""
+        positions = trajectory.positions
+        clipped = np.clip(positions, self.robot.lower, self.robot.upper)
+        if np.max(np.abs(clipped - positions), initial=0.0) > ROUNDING:
+            return trajectory
+        return replace(trajectory, positions=clipped)
 
     def _goal(
         self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray
