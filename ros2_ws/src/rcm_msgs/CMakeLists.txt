@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanningMetrics.msg"
   "srv/PlanPath.srv"
   "srv/PlanInsertion.srv"
+  "srv/PortMap.srv"
   "msg/TrajectoryStatus.msg"
   "action/ExecuteTrajectory.action"
   DEPENDENCIES builtin_interfaces geometry_msgs trajectory_msgs action_msgs

@@ -8,6 +8,8 @@ rcm check [--problem P] [--needle MODE] [--q Q1..Q7 | --deg D1..D7]
 rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
 rcm insert [--retract] [--goal ... | --goal-tip X Y Z] [options]   call the insertion service
 rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
+rcm ports [--problem P] [--resolution 1cm] [--out DIR] [--publish]
+                         port reachability map of the patient's surface (JSON, picture, markers)
 rcm replay BAG / rcm inspect BAG / rcm bag repair PATH   recorded MCAP bags
 """
 
@@ -16,7 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import bench, bringup, cli_offline, cli_service, demo
+from . import bench, bringup, cli_offline, cli_service, demo, ports
 from .bag.cli import add_bag_commands
 
 
@@ -39,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         module.add_command(commands)
     cli_offline.add_commands(commands, formatter)
     cli_service.add_commands(commands, formatter)
+    ports.add_command(commands, formatter, cli_offline.default_problem())
     add_bag_commands(commands)
     for subparser in commands.choices.values():
         subparser.formatter_class = formatter

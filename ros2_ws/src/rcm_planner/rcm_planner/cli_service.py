@@ -1,4 +1,5 @@
-"""The `rcm` commands that call the running planner_node: `rcm plan` and `rcm insert`."""
+"""The `rcm` commands that call the running planner_node: `rcm plan`, `rcm insert` and
+`rcm ports --publish`."""
 
 from __future__ import annotations
 
@@ -39,9 +40,9 @@ def _print_plan(response) -> None:
             print(f"  phase {name:<10}{start:10.2f} s")
 
 
-def _with_client(command: str, wait: float, send) -> int:
-    """Run send(client) against the running planner_node; print and map the outcome to an exit
-    code."""
+def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
+    """Run send(client) against the running planner_node; show (print) and map the outcome to an
+    exit code."""
     import rclpy
 
     from .client import RcmPlannerClient
@@ -64,7 +65,7 @@ def _with_client(command: str, wait: float, send) -> int:
             )
             return 3
         response = send(client)
-        _print_plan(response)
+        show(response)
         return 0 if response.success else 1
     except TimeoutError as error:
         print(f"rcm {command}: error: {error}", file=sys.stderr)
@@ -117,6 +118,15 @@ def insert_command(args) -> int:
         "time_limit": args.time_limit,
     }
     return _with_client("insert", args.wait, lambda client: client.plan_insertion(**request))
+
+
+def port_map_command(resolution: float, wait: float) -> int:
+    """`rcm ports --publish`: the running node maps its scene and shows it on its markers."""
+
+    def show(response) -> None:
+        print(f"{'success' if response.success else 'FAILED'}: {response.message}")
+
+    return _with_client("ports", wait, lambda client: client.port_map(resolution), show)
 
 
 def _common(parser, what: str) -> None:

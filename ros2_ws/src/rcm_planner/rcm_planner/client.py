@@ -31,7 +31,7 @@ from geometry_msgs.msg import Point
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from rcm_msgs.srv import PlanInsertion, PlanPath
+from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
 
 from .conversions import constraint_to_msg
 from .core import ErrorCode, RcmConstraint
@@ -39,6 +39,7 @@ from .execution import Execution, ExecutionOutcome, TrajectoryExecutor
 
 SERVICE = "/rcm_planner/plan"
 INSERTION_SERVICE = "/rcm_planner/plan_insertion"
+PORT_MAP_SERVICE = "/rcm_planner/port_map"
 
 
 def _with_targets(request, start, goal, goal_tip, constraint):
@@ -76,6 +77,7 @@ class RcmPlannerClient:
         self.node = node or rclpy.create_node(node_name)
         self._client = self.node.create_client(PlanPath, SERVICE)
         self._insertion_client = self.node.create_client(PlanInsertion, INSERTION_SERVICE)
+        self._port_map_client = self.node.create_client(PortMap, PORT_MAP_SERVICE)
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
         self._trajectories = TrajectoryExecutor(self.node, self._spin_until)
@@ -150,13 +152,18 @@ class RcmPlannerClient:
         )
         return self.call(_with_targets(request, start, goal, goal_tip, constraint), timeout)
 
+    def port_map(self, resolution: float = 0.0, timeout: float = 300.0):
+        """The port reachability map of the node's scene (rcm_msgs/srv/PortMap response; the
+        node also shows it on /rcm_planner/markers): resolution [m], 0 = the node's default. A
+        1 cm map takes about half a minute."""
+        return self.call(PortMap.Request(resolution=float(resolution)), timeout)
+
     def call(self, request, timeout: float = 120.0) -> Response:
-        """Send a ready-made PlanPath or PlanInsertion request."""
-        client, name = (
-            (self._insertion_client, INSERTION_SERVICE)
-            if isinstance(request, PlanInsertion.Request)
-            else (self._client, SERVICE)
-        )
+        """Send a ready-made PlanPath, PlanInsertion or PortMap request."""
+        client, name = {
+            PlanInsertion.Request: (self._insertion_client, INSERTION_SERVICE),
+            PortMap.Request: (self._port_map_client, PORT_MAP_SERVICE),
+        }.get(type(request), (self._client, SERVICE))
         future = client.call_async(request)
         self._executor.spin_until_future_complete(future, timeout_sec=timeout)
         if not future.done():
@@ -205,5 +212,6 @@ class RcmPlannerClient:
         self._executor.shutdown()
         self.node.destroy_client(self._client)
         self.node.destroy_client(self._insertion_client)
+        self.node.destroy_client(self._port_map_client)
         if self._own_node:
             self.node.destroy_node()

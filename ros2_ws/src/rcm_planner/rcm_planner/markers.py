@@ -17,6 +17,9 @@ NAMESPACE = "rcm_planner"
 SCENE_NAMESPACE = "rcm_planner_scene"
 SCENE_FIRST_ID = 100  # ids unique across both namespaces, for consumers that key markers by id
 ARROW_LENGTH = 0.1  # m, drawn length of the port normal
+PORT_MAP_NAMESPACE = "rcm_planner_ports"
+PORT_MAP_FIRST_ID = 50  # the map's two sphere lists: insertable, not insertable
+UNREACHABLE_RGBA = (0.55, 0.55, 0.6, 0.6)
 
 
 def _point(values) -> Point:
@@ -118,3 +121,28 @@ def plan_markers(
         scene_marker(SCENE_FIRST_ID + i, obstacle.shape, stamp) for i, obstacle in enumerate(scene)
     ]
     return MarkerArray(markers=markers)
+
+
+def tilt_colour(tilt: float, max_tilt: float) -> tuple[float, float, float, float]:
+    """An insertable port's colour: green along the normal, through yellow to red at max_tilt."""
+    share = min(1.0, max(0.0, tilt / max_tilt)) if max_tilt > 0.0 else 0.0
+    return (min(1.0, 2.0 * share), min(1.0, 2.0 * (1.0 - share)), 0.1, 1.0)
+
+
+def port_map_markers(points, insertable, tilts, max_tilt: float, stamp, diameter: float):
+    """The port reachability map (namespace rcm_planner_ports): insertable surface points as
+    spheres coloured by the tilt of their axis (tilt_colour), the others grey."""
+    markers = []
+    for marker_id, chosen in ((PORT_MAP_FIRST_ID, True), (PORT_MAP_FIRST_ID + 1, False)):
+        scale = Vector3(x=float(diameter), y=float(diameter), z=float(diameter))
+        marker = _marker(marker_id, Marker.SPHERE_LIST, UNREACHABLE_RGBA, stamp, scale=scale)
+        marker.ns = PORT_MAP_NAMESPACE
+        picked = [k for k, ok in enumerate(insertable) if bool(ok) == chosen]
+        marker.points = [_point(points[k]) for k in picked]
+        if chosen:
+            marker.colors = [
+                ColorRGBA(r=r, g=g, b=b, a=a)
+                for r, g, b, a in (tilt_colour(tilts[k], max_tilt) for k in picked)
+            ]
+        markers.append(marker)
+    return markers

@@ -3,6 +3,8 @@
 Service  /rcm_planner/plan           rcm_msgs/srv/PlanPath
          /rcm_planner/plan_insertion rcm_msgs/srv/PlanInsertion (approach, insertion through the
                                      port, RCM motion; or retraction)
+         /rcm_planner/port_map       rcm_msgs/srv/PortMap (the port reachability map of the scene,
+                                     also published on /rcm_planner/markers)
 Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local:
                                      the last plan)
           /rcm_planner/markers       visualization_msgs/MarkerArray (frame world, transient local)
@@ -49,6 +51,7 @@ from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
 from .node_support import declare_settings, spin_until, stop_on_signals, without_node_name
+from .port_map_service import PortMapServer
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -103,17 +106,17 @@ class PlannerNode(Node):
             self._on_plan_insertion,
             callback_group=requests,
         )
-        self._markers_pub.publish(
-            plan_markers(
-                self._active_constraint,
-                self.get_clock().now().to_msg(),
-                scene=self.planner.problem.obstacles,
-            )
+        self.port_map = PortMapServer(self, self.planner, self._publish_markers, requests)
+        self._plan_markers = plan_markers(
+            self._active_constraint,
+            self.get_clock().now().to_msg(),
+            scene=self.planner.problem.obstacles,
         )
+        self._publish_markers()
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
             f"{self.planner.settings.default_planner}, services /rcm_planner/plan, "
-            "/rcm_planner/plan_insertion"
+            "/rcm_planner/plan_insertion, /rcm_planner/port_map"
         )
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -293,16 +296,23 @@ class PlannerNode(Node):
         data = self.robot.create_data()
         tips = np.array([data.tool(q)[1] for q in timed.positions])
         self._trajectory_pub.publish(trajectory)
-        self._markers_pub.publish(
-            plan_markers(
-                constraint,
-                trajectory.header.stamp,
-                start_tip=tips[0],
-                goal_tip=tips[-1],
-                tip_path=tips,
-                scene=self.planner.problem.obstacles,
-            )
+        markers = plan_markers(
+            constraint,
+            trajectory.header.stamp,
+            start_tip=tips[0],
+            goal_tip=tips[-1],
+            tip_path=tips,
+            scene=self.planner.problem.obstacles,
         )
+        with self._state_lock:
+            self._plan_markers = markers
+        self._publish_markers()
+
+    def _publish_markers(self) -> None:
+        """The last plan's markers with the port map's, once there is one."""
+        with self._state_lock:
+            markers = [*self._plan_markers.markers, *self.port_map.markers]
+        self._markers_pub.publish(MarkerArray(markers=markers))
 
     def _simulator_silence(self):
         """A watchdog for an execution: a killed simulator sends no result (and DDS may take many

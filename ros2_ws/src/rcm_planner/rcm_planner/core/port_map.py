@@ -1,0 +1,185 @@
+"""The port reachability map of the patient body: at points of its upper surface, whether the robot
+on its base can insert the needle there, as plan_insertion would from the problem's home pose (the
+same insertion axis search: approach pose, straight insertion to the default depth, every check),
+and the tilt of the axis it found. What a user looks at before choosing a port."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .axis_search import tilt_of
+from .constraint import RcmConstraint
+from .insertion import InsertionPlanner, InsertionRequest
+from .obstacles import Obstacle
+from .pipeline import RcmPlanner
+from .requests import ErrorCode, PlanError
+
+DEFAULT_RESOLUTION = 0.01  # m between neighbouring surface points
+# m: finer maps take minutes (the cost grows as 1 / resolution^2), coarser ones say little
+MIN_RESOLUTION, MAX_RESOLUTION = 0.005, 0.2
+CANDIDATES_PER_SPACING = 2  # surface candidates per resolution step, before thinning
+MAP_SEED = 1  # the map's IK restarts are reproducible
+
+
+@dataclass(frozen=True)
+class PortVerdict:
+    """One surface point: insertable or not, the axis found and its tilt from the inward normal
+    (nan when none), how many axes the search tried, and why not."""
+
+    point: np.ndarray
+    normal: np.ndarray  # outward, unit
+    insertable: bool
+    tilt: float  # rad
+    axis: np.ndarray | None
+    axes_tried: int | None  # None: not known (a map read back from the service)
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        return {
+            "point": np.round(self.point, 6).tolist(),
+            "normal": np.round(self.normal, 6).tolist(),
+            "insertable": self.insertable,
+            "tilt": None if math.isnan(self.tilt) else round(self.tilt, 6),
+            "axis": None if self.axis is None else np.round(self.axis, 6).tolist(),
+            "axes_tried": self.axes_tried,
+            "reason": self.reason,
+        }
+
+
+@dataclass(frozen=True)
+class PortMapResult:
+    verdicts: list[PortVerdict]
+    resolution: float  # m
+    seconds: float  # wall time of the whole map
+    approach_distance: float  # m, of every insertion tried
+    insertion_depth: float  # m
+
+    @property
+    def insertable(self) -> int:
+        return sum(v.insertable for v in self.verdicts)
+
+    @property
+    def points(self) -> np.ndarray:
+        return np.array([v.point for v in self.verdicts]).reshape(-1, 3)
+
+    @property
+    def normals(self) -> np.ndarray:
+        return np.array([v.normal for v in self.verdicts]).reshape(-1, 3)
+
+
+def surface_points(body: Obstacle, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the body's upper surface (outward normal not pointing down) no two closer than
+    `resolution` and every point of it within about `resolution` of one, and their outward
+    normals. Candidates along the body's gauge from a dense grid of directions, thinned greedily
+    from the top down."""
+    extents = body.shape.half_extents
+    stretch = float(np.max(extents) ** 2 / np.min(extents))  # m of surface per rad of direction
+    step = resolution / (CANDIDATES_PER_SPACING * stretch)
+    polar = np.arange(0.0, math.pi + 1e-12, step)
+    candidates = []
+    for angle in polar:
+        count = max(1, math.ceil(2.0 * math.pi * math.sin(angle) / step))
+        for turn in 2.0 * math.pi * np.arange(count) / count:
+            local = np.array(
+                [
+                    math.sin(angle) * math.cos(turn),
+                    math.sin(angle) * math.sin(turn),
+                    math.cos(angle),
+                ]
+            )
+            direction = body.shape.rotation @ local
+            point = body.shape.center + direction / body.depth_value(body.shape.center + direction)
+            if body.surface_normal(point)[2] >= 0.0:
+                candidates.append(point)
+    points = _thinned(np.array(candidates), resolution)
+    return points, np.array([body.surface_normal(p) for p in points])
+
+
+def _thinned(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points in order, each kept unless a kept one lies within `spacing` (a grid of cells of that
+    size finds the neighbours)."""
+    cells: dict[tuple[int, int, int], list[tuple[float, float, float]]] = {}
+    kept, limit = [], spacing * spacing
+    neighbours = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+    for point in points.tolist():
+        cell = tuple(math.floor(v / spacing) for v in point)
+        near = (
+            other
+            for a, b, c in neighbours
+            for other in cells.get((cell[0] + a, cell[1] + b, cell[2] + c), ())
+        )
+        if all(sum((u - v) ** 2 for u, v in zip(point, other)) >= limit for other in near):
+            cells.setdefault(cell, []).append(tuple(point))
+            kept.append(point)
+    return np.array(kept).reshape(-1, 3)
+
+
+class PortMap:
+    """Verdicts of an RcmPlanner's scene (its problem's patient body, constraint and home pose)."""
+
+    def __init__(self, planner: RcmPlanner, start: np.ndarray | None = None):
+        if planner.patient is None:
+            raise ValueError(
+                f"problem {planner.problem.name!r} has no patient body (an obstacle with role "
+                "patient) to map ports on"
+            )
+        start = planner.problem.home if start is None else start
+        if start is None:
+            raise ValueError(
+                f"problem {planner.problem.name!r} has no home pose to insert from: give a start"
+            )
+        self.planner, self.start = planner, np.asarray(start, dtype=float)
+        self.insertion = InsertionPlanner(planner)
+        self.body = planner.patient
+
+    def verdict(self, point, normal=None) -> PortVerdict:
+        """Whether plan_insertion from the start would insert at this surface point."""
+        default = self.planner.default_constraint
+        normal = self.body.surface_normal(point) if normal is None else normal
+        port = RcmConstraint(
+            point=point,
+            outward_normal=normal,
+            tolerance=default.tolerance,
+            safety_radius=default.safety_radius,
+            max_tilt=default.max_tilt,
+        )
+        request = InsertionRequest(start=self.start, constraint=port, seed=MAP_SEED)
+        search = self.insertion.axis_search(request)
+        try:
+            trial = search.run()
+        except PlanError as error:
+            if error.code not in (ErrorCode.PORT_UNREACHABLE, ErrorCode.NO_SOLUTION):
+                raise
+            return PortVerdict(
+                point, normal, False, math.nan, None, len(search.trials), str(error)
+            )
+        tilt = tilt_of(trial.axis, -normal)
+        return PortVerdict(point, normal, True, tilt, trial.axis, len(search.trials))
+
+    def build(self, resolution: float = DEFAULT_RESOLUTION, progress=None) -> PortMapResult:
+        """Verdicts at the body's upper surface points `resolution` m apart; progress(done, total)
+        is called after each one."""
+        if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+            raise ValueError(
+                f"resolution must be in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m, got "
+                f"{resolution:g}"
+            )
+        started = time.perf_counter()
+        points, normals = surface_points(self.body, resolution)
+        verdicts = []
+        for point, normal in zip(points, normals):
+            verdicts.append(self.verdict(point, normal))
+            if progress is not None:
+                progress(len(verdicts), len(points))
+        settings = self.planner.settings
+        return PortMapResult(
+            verdicts,
+            resolution,
+            time.perf_counter() - started,
+            settings.approach_distance,
+            settings.insertion_depth,
+        )
