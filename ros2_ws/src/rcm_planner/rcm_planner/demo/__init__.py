@@ -1,12 +1,14 @@
 """`rcm demo` (the main job): bring everything up with the needle outside the patient, insert it
 through the port and move under the RCM to the seed's start, plan the seed problem with every
 planner and execute each plan on the MuJoCo iiwa (back to the start between runs), retract the
-needle out of the body and return home; record it all and report.
+needle out of the body and return home, map where else a port could go; record it all and
+report.
 
 Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
 and retraction runs), rcm_error.png (executed RCM error over time per planner),
 motion_<planner>.png, insertion.png and retraction.png (rendered strips of the executed motions
-with the patient), bag/ (the MCAP recording) and nodes.log (every node's output).
+with the patient), port_map.png / port_map.json (the port reachability map of the torso, coarse),
+bag/ (the MCAP recording) and nodes.log (every node's output).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from .session import DemoSession, contour_error
 
 __all__ = ["DEMO_PLANNERS", "DemoReport", "DemoSession", "add_command", "contour_error", "main"]
 OUT = Path("out/demo")
+DEMO_MAP_RESOLUTION = 0.04  # m: about 250 surface points, a few seconds
 
 
 def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) -> None:
@@ -46,6 +49,13 @@ def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) 
     # From the seed's goal out of the body along the needle's axis, and home.
     report.runs.append(session.hybrid("retraction", retract=True, goal=problem.home))
     print_hybrid(report.runs[-1])
+    # Where else a port could go: a coarse map keeps the demo short.
+    report.port_map = session.port_map(DEMO_MAP_RESOLUTION)
+    print(
+        f"{'port map':>18}: {report.port_map.insertable} of {len(report.port_map.verdicts)} "
+        f"surface points insertable, mapped in {report.port_map.seconds:.1f} s",
+        flush=True,
+    )
 
 
 def main(args) -> int:

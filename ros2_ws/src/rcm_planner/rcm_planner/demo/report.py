@@ -1,5 +1,5 @@
-"""The demo's report: the runs' tables, results.json / insertion.json, the RCM error plot and the
-rendered strips, and the pass / fail rule that `rcm demo` exits with."""
+"""The demo's report: the runs' tables, results.json / insertion.json, the RCM error plot, the
+rendered strips and the port map, and the pass / fail rule that `rcm demo` exits with."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core import Problem
+from ..core.port_map import PortMapResult
+from ..ports import write_port_map
 
 DEMO_PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 HYBRID_RUNS = ("insertion", "retraction")
@@ -112,6 +114,7 @@ class DemoReport:
     rows: list[dict] = field(default_factory=list)
     runs: list[dict] = field(default_factory=list)
     failure: str = ""
+    port_map: PortMapResult | None = None
 
     def failures(self) -> list[str]:
         """Why the demo failed (empty: it passed): a step that did not run or did not finish, an
@@ -152,6 +155,9 @@ class DemoReport:
                 f"\n## Insertion and retraction through the port\n\n{hybrid_table(self.runs)}\n"
             )
             _write_json(out / "insertion.json", self.runs)
+        if self.port_map is not None:
+            summary = write_port_map(out, self.port_map, self.problem)
+            text += f"\n## Port reachability map\n\n{summary}: port_map.png, port_map.json\n"
         (out / "results.md").write_text(text)
         self._render(out, goal_tip)
         return text

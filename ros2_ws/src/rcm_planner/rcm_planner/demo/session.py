@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from ..core import RcmPlanner, body_entry_violation, tool_geometry
+from ..core.port_map import PortMapResult
 
 RETURN_TOLERANCE = 2e-3  # rad: close enough to the start not to plan a return first
 
@@ -141,6 +142,16 @@ class DemoSession:
             "_rcm": rcm.tolist(),
             "_measured": measured.tolist(),
         }
+
+    def port_map(self, resolution: float) -> PortMapResult:
+        """The planner node's port reachability map (it also publishes it on its markers, so the
+        recording shows it)."""
+        from ..port_map_service import result_from_response
+
+        response = self.client.port_map(resolution)
+        if not response.success:
+            raise RuntimeError(f"port map: {response.message}")
+        return result_from_response(response, resolution, self.planner.settings)
 
     def hybrid(self, name: str, **request) -> dict:
         """An insertion or retraction (plan_insertion, executed), judged on the measured joint
