@@ -39,8 +39,11 @@ def test_demo_runs_and_writes_its_report(tmp_path):
             and 0 < run["max_executed_rcm_error_inserted"] <= tolerance
         )
     assert "Insertion and retraction through the port" in (out / "results.md").read_text()
-    for name in ("insertion.png", "retraction.png"):
+    for name in ("insertion.png", "retraction.png", "port_map.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    port_map = json.loads((out / "port_map.json").read_text())
+    assert port_map["resolution"] == 0.04 and 0 < port_map["insertable"] < len(port_map["points"])
+    assert "Port reachability map" in (out / "results.md").read_text()
     counts = BagReader(out / "bag").counts
     assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1
