@@ -87,7 +87,8 @@ def plot_port_map(path: Path, result: PortMapResult, problem, title: str) -> Non
     port, max_tilt = problem.constraint.point, math.degrees(problem.constraint.max_tilt)
     figure = plt.figure(figsize=(13, 6))
     top = figure.add_subplot(1, 2, 1)
-    side = figure.add_subplot(1, 2, 2, projection="3d")
+    # In call order: the markers drawn last stay visible on a dense map.
+    side = figure.add_subplot(1, 2, 2, projection="3d", computed_zorder=False)
     for shape in (obstacle.shape for obstacle in problem.obstacles):
         if (outline := _outline(shape)) is not None:
             top.plot(*outline.T, color=shape.rgba[:3], linewidth=1.0)

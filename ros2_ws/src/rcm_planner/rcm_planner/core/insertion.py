@@ -9,8 +9,8 @@ Insertion (one trajectory, three phases):
               configuration solved from the last one (tip on the line, axis through the port),
               timed at the slow tip speed
   rcm_motion  the plan service's planner under the RCM to goal / goal_tip, when one is given
-The insertion axis is the port's inward normal, or tilted from it up to rcm.max_tilt when the
-normal is not reachable.
+The insertion axis is the port's inward normal, or the least tilted axis the search of the whole
+cone within rcm.max_tilt finds (axis_search.py) when the normal is not reachable.
 
 Retraction (retract: true) reverses it: from a configuration with the needle through the port, out
 along the needle's own axis until the tip is `approach_distance` outside (retraction), then
@@ -40,7 +40,7 @@ from .search import PlanningTask
 from .space import ConstrainedSpace
 
 MAX_APPROACH_DISTANCE = 0.5  # m
-APPROACH_RESTARTS = 8  # random IK restarts per retraction axis, after the start
+RETRACTION_RESTARTS = 8  # random IK restarts per retraction axis, after the start
 # Of a request's time_limit: the axis search stops there, leaving the rest to the motions.
 AXIS_SEARCH_SHARE = 0.6
 FREE_SPACE_PLANNER = "rrt_connect"
@@ -262,7 +262,7 @@ class InsertionPlanner:
                 constraint.point + depth * axis,
                 [job.start],
                 rng,
-                random_restarts=APPROACH_RESTARTS,
+                random_restarts=RETRACTION_RESTARTS,
             )
             if ik.q is None:
                 continue
