@@ -131,7 +131,6 @@ class AxisTrial:
     neighbours), and the insertion line once it has one."""
 
     axis: np.ndarray
-    spacing: float  # rad, of the round it belongs to
     stage: Stage = Stage.OUT_OF_REACH
     value: float = -math.inf
     q: np.ndarray | None = None
@@ -176,7 +175,7 @@ class AxisSearch:
         """The first axis with an insertion (its trial holds the line); raises PlanError:
         PORT_UNREACHABLE once every round is done, NO_SOLUTION at the deadline."""
         for axis in cone_axes(self.inward, self.edge, COARSE_STEP):
-            if (trial := self._try(axis, COARSE_STEP)).line is not None:
+            if (trial := self._try(axis)).line is not None:
                 return trial
         spacing = COARSE_STEP
         for _ in range(REFINE_LEVELS):
@@ -184,14 +183,14 @@ class AxisSearch:
             closest = sorted(self.trials, key=lambda t: t.rank, reverse=True)[:REFINE_CANDIDATES]
             for parent in filter(lambda t: self._may_reach(t, spacing), closest):
                 for axis in self._around(parent.axis, spacing):
-                    if (trial := self._try(axis, spacing, parent)).line is not None:
+                    if (trial := self._try(axis, parent)).line is not None:
                         return trial
         raise self._refusal(timed_out=False)
 
-    def _try(self, axis: np.ndarray, spacing: float, parent: AxisTrial | None = None) -> AxisTrial:
+    def _try(self, axis: np.ndarray, parent: AxisTrial | None = None) -> AxisTrial:
         if self.trials and time.perf_counter() > self.deadline:
             raise self._refusal(timed_out=True)
-        trial = AxisTrial(axis, spacing)
+        trial = AxisTrial(axis)
         seeds = self._seeds(axis, parent, first=not self.trials)
         if len(self.trials) == len(self._tried):
             self._tried = np.vstack([self._tried, np.zeros((len(self._tried) + 64, 3))])
