@@ -44,6 +44,7 @@ from .space import ConstrainedSpace
 # limit.
 SEARCH_SHARE = 0.75
 SHORTCUT_SHARE = 0.85
+ROUNDING = 1e-12  # rad: how far a trajectory's points may stray past a joint limit by rounding
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,13 @@ class RcmPlanner:
                 f"got {margin}"
             )
         self._default_checkers = {
-            mode: self._checker(self.problem.constraint, mode) for mode in NEEDLE_MODES
+            mode: ValidityChecker(
+                self.robot,
+                self.problem.constraint,
+                replace(self.checks, needle=mode),
+                self.problem.obstacles,
+            )
+            for mode in NEEDLE_MODES
         }
         self._default_search_checker = self._search_checker(self.problem.constraint)
         self.kernel = KernelBackend(self) if self.settings.kernel == "native" else None
@@ -154,9 +161,7 @@ class RcmPlanner:
         return self._checker(constraint, needle)
 
     def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
-        return ValidityChecker(
-            self.robot, constraint, replace(self.checks, needle=needle), self.problem.obstacles
-        )
+        return self._default_checkers[needle].for_port(constraint)
 
     def _search_checker(self, constraint: RcmConstraint) -> ValidityChecker:
         margin = self.settings.execution_margin
@@ -289,7 +294,8 @@ class RcmPlanner:
         `started`, shared as SEARCH_SHARE / SHORTCUT_SHARE). The compiled kernel does it all,
         unless settings.kernel is python."""
         if self.kernel is not None:
-            return self.kernel.search_and_time(name, space, task, started, what)
+            planned = self.kernel.search_and_time(name, space, task, started, what)
+            return replace(planned, trajectory=self._within_limits(planned.trajectory))
         time_limit, marks = task.time_limit, [time.perf_counter()]
         search_limit = max(1e-6, SEARCH_SHARE * time_limit - (marks[0] - started))
         search = PLANNER_CLASSES[name](
@@ -327,9 +333,9 @@ class RcmPlanner:
     ) -> TimedTrajectory:
         """time_parameterize with the node's velocity / acceleration limits and period."""
         if self.kernel is not None:
-            return self.kernel.time_path(space.checker, path, **tip_limits)
+            return self._within_limits(self.kernel.time_path(space.checker, path, **tip_limits))
         robot = self.robot
-        return time_parameterize(
+        trajectory = time_parameterize(
             space,
             path,
             robot.velocity_limit * self.settings.velocity_scale,
@@ -337,6 +343,17 @@ class RcmPlanner:
             self.settings.trajectory_period,
             **tip_limits,
         )
+        return self._within_limits(trajectory)
+
+    def _within_limits(self, trajectory: TimedTrajectory) -> TimedTrajectory:
+        """The trajectory without its points' rounding past a joint limit: a path resting on a
+        limit (IK clips to it) samples to points 1e-16 rad beyond it, and the simulator refuses
+        every point beyond a limit. Anything larger is left as it is, for the checks to find."""
+        positions = trajectory.positions
+        clipped = np.clip(positions, self.robot.lower, self.robot.upper)
+        if np.max(np.abs(clipped - positions), initial=0.0) > ROUNDING:
+            return trajectory
+        return replace(trajectory, positions=clipped)
 
     def _goal(
         self, request: PlanRequest, checker: ValidityChecker, start: np.ndarray
