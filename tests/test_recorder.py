@@ -192,12 +192,16 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     assert rcm(["bag", "repair", str(bag)]) == 0
     validate_mcap(bag / "killed_0.mcap")
     with AnyReader([bag]) as reader:
-        (connection,) = reader.connections
+        # The stream's joint states, and the /tf and /tf_static the recorder wrote with them.
+        topics = {c.topic: c for c in reader.connections}
+        assert sorted(topics) == ["/joint_states", "/tf", "/tf_static"]
+        connection = topics["/joint_states"]
         counts = [
             reader.deserialize(raw, connection.msgtype).position[0]
-            for _, _, raw in reader.messages()
+            for _, _, raw in reader.messages(connections=[connection])
         ]
-        last = max(t for _, t, _ in reader.messages())
+        last = max(t for _, t, _ in reader.messages(connections=[connection]))
+        assert topics["/tf"].msgcount == 0  # one joint of the robot's seven: nothing to pose
     assert len(counts) > 100 and counts == [
         counts[0] + k for k in range(len(counts))
     ]  # nothing missing

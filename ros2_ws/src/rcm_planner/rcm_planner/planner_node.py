@@ -6,7 +6,12 @@ Service  /rcm_planner/plan           rcm_msgs/srv/PlanPath
 Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, transient local:
                                      the last plan)
           /rcm_planner/markers       visualization_msgs/MarkerArray (frame world, transient local)
+          /rcm_planner/rcm_constraint rcm_msgs/RcmConstraint (transient local: the active
+                                     constraint, the port of the last plan; bags take their port
+                                     frame from it)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
+          /rcm_planner/rcm_tolerance std_msgs/Float64 (m, the active tolerance, with each error:
+                                     what plots draw the error against)
 Subscribes /joint_states             sensor_msgs/JointState (start of requests with an empty start)
 Action client /iiwa/execute_trajectory rcm_msgs/action/ExecuteTrajectory, for requests with
                                      execute: true (the response succeeds only once the controller
@@ -35,9 +40,15 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from rcm_msgs.msg import RcmConstraint as RcmConstraintMsg
 from rcm_msgs.srv import PlanInsertion, PlanPath
 
-from .conversions import constraint_from_msg, metrics_to_msg, trajectory_to_msg
+from .conversions import (
+    constraint_from_msg,
+    constraint_to_msg,
+    metrics_to_msg,
+    trajectory_to_msg,
+)
 from .core import (
     ConstraintError,
     ErrorCode,
@@ -78,24 +89,11 @@ class PlannerNode(Node):
             JointTrajectory, "/rcm_planner/trajectory", LATCHED
         )
         self._markers_pub = self.create_publisher(MarkerArray, "/rcm_planner/markers", LATCHED)
+        self._constraint_pub = self.create_publisher(
+            RcmConstraintMsg, "/rcm_planner/rcm_constraint", LATCHED
+        )
         self._executor = TrajectoryExecutor(self, poll_future)
-        # The 100 Hz joint states live on a companion node spun by a single-threaded executor:
-        # rclpy's multi-threaded executor costs about a whole core at that message rate (measured),
-        # the single-threaded one a few percent. Requests stay concurrent on the multi-threaded
-        # one.
-        self.state_listener = Node(
-            f"{self.get_name()}_joint_states",
-            namespace=self.get_namespace(),
-            context=self.context,
-            cli_args=state_listener_args,
-            use_global_arguments=False,
-        )
-        self._rcm_error_pub = self.state_listener.create_publisher(
-            Float64, "/rcm_planner/rcm_error", 10
-        )
-        self.state_listener.create_subscription(
-            JointState, "/joint_states", self._on_joint_state, 10
-        )
+        self.state_listener = self._joint_state_listener(state_listener_args)
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
         self.create_service(
             PlanInsertion,
@@ -110,11 +108,30 @@ class PlannerNode(Node):
                 scene=self.planner.problem.obstacles,
             )
         )
+        self._constraint_pub.publish(constraint_to_msg(self._active_constraint))
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
             f"{self.planner.settings.default_planner}, services /rcm_planner/plan, "
             "/rcm_planner/plan_insertion"
         )
+
+    def _joint_state_listener(self, cli_args: list[str] | None) -> Node:
+        """The companion node that takes the joint states and publishes the live RCM error."""
+        # The 100 Hz joint states live on a companion node spun by a single-threaded executor:
+        # rclpy's multi-threaded executor costs about a whole core at that message rate (measured),
+        # the single-threaded one a few percent. Requests stay concurrent on the multi-threaded
+        # one.
+        listener = Node(
+            f"{self.get_name()}_joint_states",
+            namespace=self.get_namespace(),
+            context=self.context,
+            cli_args=cli_args,
+            use_global_arguments=False,
+        )
+        self._rcm_error_pub = listener.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
+        self._tolerance_pub = listener.create_publisher(Float64, "/rcm_planner/rcm_tolerance", 10)
+        listener.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
+        return listener
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
@@ -134,6 +151,7 @@ class PlannerNode(Node):
         self._rcm_error_pub.publish(
             Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance)
         )
+        self._tolerance_pub.publish(Float64(data=constraint.tolerance))
 
     def _current_start(self) -> tuple[np.ndarray | None, str]:
         with self._state_lock:
@@ -288,8 +306,12 @@ class PlannerNode(Node):
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
 
     def _publish_plan(self, timed, trajectory: JointTrajectory, constraint) -> None:
+        message = constraint_to_msg(constraint)
         with self._state_lock:
+            changed = message != constraint_to_msg(self._active_constraint)
             self._active_constraint = constraint
+        if changed:  # latched: a late subscriber gets the one that is active
+            self._constraint_pub.publish(message)
         data = self.robot.create_data()
         tips = np.array([data.tool(q)[1] for q in timed.positions])
         self._trajectory_pub.publish(trajectory)

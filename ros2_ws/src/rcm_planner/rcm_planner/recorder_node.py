@@ -6,11 +6,18 @@ latched messages published before the recording started are recorded too). Subsc
 messages are stored as they arrive, never deserialized. ~/start and ~/stop (std_srvs/Trigger) open
 and close a bag; a clean stop (~/stop, Ctrl-C, SIGTERM) finalises it, and after a SIGKILL every
 chunk flushed before it stays readable (`rcm bag repair`).
+
+Transforms: where tf2_msgs is installed (a full ROS install) /tf and /tf_static are recorded like
+any topic (the simulator publishes them). Without it (the venv), `tf_from_joint_states` makes the
+recorder write them itself when /tf is among `topics` (bag/transforms.py): a /tf message per
+recorded joint state, /tf_static with the base and the port frame of /rcm_planner/rcm_constraint;
+live /tf topics are then not recorded, so a bag never holds two sources of one frame.
 """
 
 from __future__ import annotations
 
 import functools
+import importlib.util
 import sys
 import time
 from datetime import datetime
@@ -23,25 +30,36 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rclpy.validate_topic_name import validate_topic_name
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from rcm_msgs.msg import RcmConstraint
+
 from .bag.definitions import DefinitionError, message_class, message_definition, type_hash
+from .bag.transforms import TF_STATIC_TOPIC, TF_TOPIC, TransformSynthesizer, tf_topics
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriter, Topic, qos_profile
 from .node_support import stop_on_signals
 
+JOINT_STATES, CONSTRAINT = "/joint_states", "/rcm_planner/rcm_constraint"
 DEFAULT_TOPICS = [
-    "/joint_states",
+    JOINT_STATES,
+    "/tf",
+    "/tf_static",
     "/rcm_planner/markers",
     "/rcm_planner/trajectory",
+    CONSTRAINT,
     "/rcm_planner/rcm_error",
+    "/rcm_planner/rcm_tolerance",
     "/iiwa/joint_trajectory",
     "/iiwa/active_trajectory",
     "/iiwa/trajectory_status",
     "/robot_description",
 ]
+TF2_INSTALLED = importlib.util.find_spec("tf2_msgs") is not None
 # Room for the messages that arrive while a chunk is compressed and written.
 SUBSCRIPTION_DEPTH = 100
 
@@ -78,6 +96,12 @@ PARAMETERS = {
         {},
     ),
     "record_on_start": (True, "open a bag at start-up", {}),
+    "tf_from_joint_states": (
+        not TF2_INSTALLED,
+        "write /tf and /tf_static computed from the recorded joint states and the planner's "
+        "constraint instead of recording them (default: when tf2_msgs is not installed)",
+        {},
+    ),
     "max_bag_size": (
         0,
         "bytes: continue in a new .mcap file beyond this size (0: never)",
@@ -116,6 +140,7 @@ class RecorderNode(Node):
         self._unrecordable: set[str] = set()  # reported once per bag
         self._failure = ""  # why the last bag ended on its own
         self._sim_time = self._param("use_sim_time")
+        self._synthesizer: TransformSynthesizer | None = None  # writes the open bag's /tf
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_service(Trigger, "~/stop", self._on_stop)
         # Wall time, also under use_sim_time: a paused simulation must not hold back the flushes.
@@ -144,6 +169,9 @@ class RecorderNode(Node):
         except NameValidationException as error:
             raise ValueError(f"bad name in topics: {error}") from None
         topics = [self.resolve_topic_name(name) for name in names]  # as the graph names them
+        synthesize = self._param("tf_from_joint_states") and TF_TOPIC in topics
+        if synthesize:
+            topics = [t for t in topics if t not in (TF_TOPIC, TF_STATIC_TOPIC)]
         self._writer = BagWriter(
             self._bag_path(self._param("output_dir")),
             compression=self._param("compression"),
@@ -154,8 +182,19 @@ class RecorderNode(Node):
         self._topics, self._failure = topics, ""
         self._unrecordable.clear()
         self.get_logger().info(f"recording to {self._writer.path}")
+        if synthesize:
+            self._start_transforms()
         self._discover()
         return self._writer.path
+
+    def _start_transforms(self) -> None:
+        self._synthesizer = TransformSynthesizer()
+        for topic in tf_topics():
+            self._writer.add_topic(topic)
+        self.get_logger().info(
+            f"writing {TF_TOPIC} from {JOINT_STATES}, {TF_STATIC_TOPIC} with the port of "
+            f"{CONSTRAINT}"
+        )
 
     @staticmethod
     def _bag_path(output_dir: str) -> Path:
@@ -181,7 +220,7 @@ class RecorderNode(Node):
 
     def _detach(self) -> BagWriter:
         """Ends the recording: no more subscriptions; returns the bag to finish."""
-        writer, self._writer = self._writer, None
+        writer, self._writer, self._synthesizer = self._writer, None, None
         for subscription in self._recorded.values():
             self.destroy_subscription(subscription)
         self._recorded.clear()
@@ -255,8 +294,29 @@ class RecorderNode(Node):
                 info.get("source_timestamp") or log_time,
                 (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF,
             )
+            if self._synthesizer is not None:
+                self._write_transforms(topic, data, log_time)
         except BagError as error:
             self._fail(error)
+
+    def _write_transforms(self, topic: str, data: bytes, log_time: int) -> None:
+        """The /tf of a joint state (at its stamp), the /tf_static of a new constraint."""
+        if topic == JOINT_STATES:
+            state = deserialize_message(data, JointState)
+            stamp = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+            transforms = self._synthesizer.joint_state(stamp, state.name, state.position)
+            if transforms is not None:
+                static = self._synthesizer.first_static(log_time)
+                if static is not None:
+                    self._writer.write(TF_STATIC_TOPIC, static, log_time)
+                self._writer.write(TF_TOPIC, transforms, log_time)
+        elif topic == CONSTRAINT:
+            constraint = deserialize_message(data, RcmConstraint)
+            point, normal = constraint.point, constraint.outward_normal
+            static = self._synthesizer.port(
+                (point.x, point.y, point.z), (normal.x, normal.y, normal.z), log_time
+            )
+            self._writer.write(TF_STATIC_TOPIC, static, log_time)
 
     def _flush(self) -> None:
         if self._writer is not None:
