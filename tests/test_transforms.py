@@ -18,6 +18,7 @@ from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
 from rcm_planner.core.frames import PORT_FRAME, FrameTree, compose
+from rcm_planner.recorder_node import TF2_INSTALLED
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -154,7 +155,9 @@ def recorded_plan(processes, ros_node, tmp_path):
     return bag
 
 
-def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(recorded_plan):
+def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(recorded_plan, capsys):
+    from test_bag_tools import rcm
+
     states, moving, static, connections = read_transforms(recorded_plan)
     for topic in ("/tf", "/tf_static"):
         assert connections[topic].msgtype == TF_TYPE
@@ -181,3 +184,38 @@ def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(reco
     assert parent == "world"
     np.testing.assert_allclose(port[:3, 3], constraint.point, atol=1e-12)
     np.testing.assert_allclose(port[:3, 2], constraint.outward_normal, atol=1e-12)
+    assert rcm(["inspect", str(recorded_plan)]) == 0
+    out = capsys.readouterr().out
+    assert "world -> needle_tip: chained (world > iiwa_link_0 > iiwa_link_1 >" in out
+    assert "/tf_static: 2 frames: iiwa_link_0, rcm_port" in out
+
+
+def test_inspect_reports_the_frames_and_bags_without_tf_still_open(tmp_path, capsys, ros_node):
+    from test_bag_tools import rcm, write_sample
+
+    from rcm_planner.bag import BagReader, BagWriter
+    from rcm_planner.bag.replay import Player
+    from rcm_planner.bag.transforms import encode
+
+    write_sample(tmp_path / "old")  # recorded before bags had transforms
+    assert rcm(["inspect", str(tmp_path / "old")]) == 0
+    assert "transforms: none (no /tf or /tf_static in this bag)" in capsys.readouterr().out
+    old = Player(ros_node, BagReader(tmp_path / "old"))
+    assert old.publishers and not old.latched - {"/robot_description"}
+
+    tree, data = FrameTree(RobotModel()), RobotModel().create_data()
+    writer = BagWriter(tmp_path / "broken")
+    for topic in tf_topics():
+        writer.add_topic(topic)
+    moving = [t for t in tree.moving(data, np.zeros(7)) if t.child != "iiwa_link_3"]
+    writer.write("/tf", encode(moving, 5), 5)
+    writer.write("/tf_static", encode(tree.static(), 5), 5)
+    writer.close()
+    assert rcm(["inspect", str(tmp_path / "broken")]) == 0
+    out = capsys.readouterr().out
+    assert "/tf: 9 frames: iiwa_link_1, iiwa_link_2, iiwa_link_4," in out
+    assert "/tf_static: 1 frames: iiwa_link_0" in out
+    assert "world -> needle_tip: NOT chained (it stops at iiwa_link_3)" in out
+    # Where tf2_msgs is not installed, a replay plays everything else.
+    player = Player(ros_node, BagReader(tmp_path / "broken"))
+    assert ("/tf" in player.publishers) == TF2_INSTALLED

@@ -1,4 +1,5 @@
-"""`rcm inspect`: what a bag holds and, for a recorded execution, how well the robot kept the RCM
+"""`rcm inspect`: what a bag holds, which frames its /tf and /tf_static carry and whether they
+chain from world to the needle tip, and, for a recorded execution, how well the robot kept the RCM
 and followed the commanded trajectory."""
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import numpy as np
 from .reader import BagReader
 
 JOINT_STATES, JOINT_STATE_TYPE = "/joint_states", "sensor_msgs/msg/JointState"
+TF_TOPICS, TF_TYPE = ("/tf", "/tf_static"), "tf2_msgs/msg/TFMessage"
+ROOT_FRAME, TIP_FRAME = "world", "needle_tip"
 # What the simulator executed, each stamped with its start time in the joint states' clock.
 TRAJECTORY, TRAJECTORY_TYPE = "/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"
 
@@ -76,6 +79,51 @@ def _trajectories(
 
 def _has(reader: BagReader, topic: str, msgtype: str) -> bool:
     return topic in reader.topics and reader.topics[topic].type == msgtype
+
+
+def frame_parents(reader: BagReader) -> dict[str, dict[str, str]]:
+    """Per transform topic of the bag (/tf, /tf_static): every child frame and its parent."""
+    topics = [t for t in TF_TOPICS if _has(reader, t, TF_TYPE)]
+    parents: dict[str, dict[str, str]] = {t: {} for t in topics}
+    for topic, _, message in reader.decoded(topics):
+        for transform in message.transforms:
+            parents[topic][transform.child_frame_id] = transform.header.frame_id
+    return parents
+
+
+def frame_chain(parents: dict[str, str], root: str = ROOT_FRAME, frame: str = TIP_FRAME) -> list:
+    """The frames from `root` to `frame` following the parents; empty when the chain breaks."""
+    chain = [frame]
+    while chain[-1] != root and chain[-1] in parents and len(chain) <= len(parents):
+        chain.append(parents[chain[-1]])
+    return chain[::-1] if chain[-1] == root else []
+
+
+def _frames_lines(reader: BagReader) -> list[str]:
+    per_topic = frame_parents(reader)
+    if not per_topic:
+        return ["transforms: none (no /tf or /tf_static in this bag)"]
+    lines = ["transforms:"]
+    for topic, parents in per_topic.items():
+        lines.append(f"  {topic}: {len(parents)} frames: {', '.join(parents) or '(no message)'}")
+    parents = {child: p for frames in per_topic.values() for child, p in frames.items()}
+    chain = frame_chain(parents)
+    if chain:
+        lines.append(f"  {ROOT_FRAME} -> {TIP_FRAME}: chained ({' > '.join(chain)})")
+    else:
+        lines.append(
+            f"  {ROOT_FRAME} -> {TIP_FRAME}: NOT chained (it stops at {_chain_end(parents)})"
+        )
+    return lines
+
+
+def _chain_end(parents: dict[str, str]) -> str:
+    """Where following the parents from the tip stops (a frame without parent, or a cycle)."""
+    frame, seen = TIP_FRAME, set()
+    while frame in parents and frame not in seen:
+        seen.add(frame)
+        frame = parents[frame]
+    return frame
 
 
 def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
@@ -144,6 +192,7 @@ def report(reader: BagReader, problem: str = "seed_strict") -> str:
             f"  {name:<{width}}  {topic.type:<{type_width}}  {reader.counts[name]:>7}"
             + ("  latched" if latched else "")
         )
+    lines += _frames_lines(reader)
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
         return "\n".join(lines)
     from ..core import load_problem
