@@ -4,6 +4,9 @@ plans with every planner, executes in MuJoCo, retracts, records, and writes its 
 import json
 import subprocess
 
+import imageio_ffmpeg
+import numpy as np
+
 from rcm_planner.bag.reader import BagReader
 from rcm_planner.bringup import executable
 from rcm_planner.core import load_problem
@@ -41,9 +44,29 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     assert "Insertion and retraction through the port" in (out / "results.md").read_text()
     for name in ("insertion.png", "retraction.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for run in rows + runs:
+        check_video(out, run)
     counts = BagReader(out / "bag").counts
     assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1
+    assert counts["/tf"] == counts["/joint_states"] and counts["/tf_static"] >= 1
+
+
+def check_video(out, run):
+    """The run's MP4 exists, lasts its motion / speed (+-10 %), has the reported frame size, and
+    its first frame shows something (not one flat colour)."""
+    video = run["video"]
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(out / video["file"]))
+    expected = video["motion_seconds"] / video["speed"]
+    assert abs(seconds - expected) <= 0.1 * expected, (video, seconds)
+    assert run["duration"] <= video["motion_seconds"] <= run["duration"] + 5.0, video
+    reader = imageio_ffmpeg.read_frames(str(out / video["file"]))
+    meta = next(reader)
+    assert list(meta["size"]) == video["size"] == [480, 360]
+    width, height = meta["size"]
+    first = np.frombuffer(next(reader), np.uint8).reshape(height, width, 3)
+    reader.close()
+    assert first.std() > 20 and len(np.unique(first.reshape(-1, 3), axis=0)) > 100
 
 
 def _passing_report():

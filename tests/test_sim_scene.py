@@ -120,7 +120,10 @@ def test_pictures_show_the_scene_only_when_given():
     def names(model):
         return {model.geom(i).name for i in range(model.ngeom)}
 
-    assert {"scene_table", "scene_torso"} <= names(scene_model(shapes))
+    # The table is drawn as a top on four legs at its height (planned with as a box to the floor).
+    drawn = names(scene_model(shapes))
+    assert {"scene_table_top", "scene_torso"} <= drawn and "scene_table" not in drawn
+    assert {f"scene_table_leg_{i}" for i in range(1, 5)} <= drawn
     assert not any(name.startswith("scene_") for name in names(scene_model()))
     # Rendered in a process of its own: MUJOCO_GL counts only before mujoco's import, which this
     # process has long done (without a display, the default backend cannot render).

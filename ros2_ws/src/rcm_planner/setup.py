@@ -26,6 +26,7 @@ setup(
             "rcm = rcm_planner.cli:main",
             "planner_node = rcm_planner.planner_node:main",
             "recorder_node = rcm_planner.recorder_node:main",
+            "live_view = rcm_planner.live_view:main",
         ],
     },
 )

@@ -1,8 +1,10 @@
 """`rcm bringup`: start the simulator, planner and recorder as processes (the venv has no
-`ros2 launch`; launch/bringup.launch.py does the same on a full ROS 2 install).
+`ros2 launch`; launch/bringup.launch.py does the same on a full ROS 2 install), and with
+`--foxglove` the live view (live_view: a Foxglove WebSocket server).
 
 Each node's output is shown with a prefix. Ctrl-C or SIGTERM stops all of them (SIGINT, then
-SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason is printed.
+SIGTERM, then SIGKILL); if one dies, the others are stopped too and the reason is printed. The live
+view is optional: when it cannot serve (its port is taken) or dies, the others keep running.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 import yaml
 
 STOP_GRACE = 5.0  # s per signal before escalating
+LIVE_VIEW = "live"  # the optional node
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
@@ -65,6 +68,7 @@ class NodeProcess:
     process: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     stopping: bool = field(default=False)
+    optional: bool = False  # its end does not stop the others
 
 
 class Bringup:
@@ -77,8 +81,10 @@ class Bringup:
         self._print_lock = threading.Lock()
         self.failure: str = ""
 
-    def start(self, name: str, command: list[str], env: dict | None = None) -> NodeProcess:
-        node = NodeProcess(name, [str(c) for c in command])
+    def start(
+        self, name: str, command: list[str], env: dict | None = None, optional: bool = False
+    ) -> NodeProcess:
+        node = NodeProcess(name, [str(c) for c in command], optional=optional)
         node.process = subprocess.Popen(
             node.command,
             stdout=subprocess.PIPE,
@@ -107,10 +113,18 @@ class Bringup:
                     self._log.flush()
 
     def dead(self) -> NodeProcess | None:
-        """The first node that has exited on its own, if any."""
-        return next(
-            (n for n in self.nodes if not n.stopping and n.process.poll() is not None), None
-        )
+        """The first node that has exited on its own, if any; an optional one is reported (once)
+        instead."""
+        for node in self.nodes:
+            if node.stopping or node.process.poll() is None:
+                continue
+            if not node.optional:
+                return node
+            node.stopping = True
+            self._say(
+                f"{node.name} {_describe_exit(node.process.returncode)}; the others keep running"
+            )
+        return None
 
     def check_alive(self) -> None:
         node = self.dead()
@@ -185,9 +199,11 @@ def standard_nodes(
     record: bool = True,
     bag_dir: str | None = None,
     sim_params: dict | None = None,
+    live: tuple[str, int] | None = None,
 ) -> list[tuple[str, list[str]]]:
-    """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args.
-    The simulator draws the planner's scene (its problem file) unless sim_params has a problem."""
+    """The bring-up: simulator, planner and (when installed) recorder, with `ros2 run` style args,
+    and the live view on `live` = (host, port). The simulator draws the planner's scene (its
+    problem file) unless sim_params has a problem."""
     params = {"real_time_factor": real_time_factor, **(sim_params or {})}
     if "problem" not in params:
         params["problem"] = str(problem_file())
@@ -201,6 +217,15 @@ def standard_nodes(
         if bag_dir:
             recorder += ["--ros-args", "-p", f"output_dir:={bag_dir}"]
         nodes.append(("recorder", recorder))
+    if live is not None:
+        host, port = live
+        nodes.append(
+            (
+                LIVE_VIEW,
+                [executable("rcm_planner", "live_view"), "--ros-args"]
+                + ["-p", f"host:={_param(host)}", "-p", f"port:={port}"],
+            )
+        )
     return nodes
 
 
@@ -241,13 +266,14 @@ def main(args) -> int:
             record=not args.no_recorder,
             bag_dir=args.bag_dir,
             sim_params=home_params() if args.home else None,
+            live=(args.host, args.port) if args.foxglove else None,
         )
     except FileNotFoundError as error:
         print(f"rcm bringup: error: {error}", file=sys.stderr)
         return 2
     with Bringup() as bringup:
         for name, command in nodes:
-            bringup.start(name, command)
+            bringup.start(name, command, optional=name == LIVE_VIEW)
         bringup._say("running " + ", ".join(name for name, _ in nodes) + " (Ctrl-C stops all)")
         code = bringup.watch()
         bringup._say("stopping")
@@ -275,5 +301,19 @@ def add_command(subparsers) -> None:
         "home pose, "
         "the needle outside the patient (default: the seed's start, needle "
         "inserted)",
+    )
+    bringup.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="also serve a Foxglove live view (WebSocket; open it in Foxglove with "
+        "foxglove/rcm_planner.json)",
+    )
+    bringup.add_argument(
+        "--port", type=int, default=8765, help="live view port (default: %(default)s)"
+    )
+    bringup.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="live view interface (default: %(default)s, this machine only; 0.0.0.0: all)",
     )
     bringup.set_defaults(handler=main)

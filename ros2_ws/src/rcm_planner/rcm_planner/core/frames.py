@@ -80,7 +80,7 @@ class FrameTree:
 
     def moving(self, data: RobotData, q: np.ndarray) -> list[FrameTransform]:
         """Every edge below a joint (links 1..7, flange, needle, needle tip) at configuration q."""
-        pin.framesForwardKinematics(self.robot.model, data.data, q)
+        pin.framesForwardKinematics(self.robot.model, data.data, np.asarray(q, dtype=float))
         return [self._edge(data.data, p, c) for p, c, moving in self._edges if moving]
 
     def _edge(self, data, parent: int, child: int) -> FrameTransform:

@@ -6,7 +6,8 @@ needle out of the body and return home; record it all and report.
 Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
 and retraction runs), rcm_error.png (executed RCM error over time per planner),
 motion_<planner>.png, insertion.png and retraction.png (rendered strips of the executed motions
-with the patient), bag/ (the MCAP recording) and nodes.log (every node's output).
+with the patient), motion_<planner>.mp4, insertion.mp4 and retraction.mp4 (videos of them, see
+videos.py), bag/ (the MCAP recording) and nodes.log (every node's output).
 """
 
 from __future__ import annotations

@@ -140,8 +140,9 @@ class DemoReport:
         return reasons
 
     def write(self, out: Path, goal_tip: np.ndarray) -> str:
-        """results.md / .json, insertion.json, rcm_error.png and the pictures; returns the
-        markdown."""
+        """The videos, results.md / .json, insertion.json, rcm_error.png and the pictures;
+        returns the markdown."""
+        videos = self._videos(out, goal_tip)  # first: results.json tells of them
         text = f"# rcm demo: {self.problem.name}\n"
         if self.rows:
             text += f"\n{results_table(self.rows)}\n"
@@ -152,9 +153,31 @@ class DemoReport:
                 f"\n## Insertion and retraction through the port\n\n{hybrid_table(self.runs)}\n"
             )
             _write_json(out / "insertion.json", self.runs)
+        text += videos
         (out / "results.md").write_text(text)
         self._render(out, goal_tip)
         return text
+
+    def _videos(self, out: Path, goal_tip: np.ndarray) -> str:
+        """An MP4 of every executed motion (each run's "video" entry says what it is); returns
+        the line of the report about them."""
+        from .videos import motion_video
+
+        goal = (goal_tip, 0.008, (0.9, 0.2, 0.9, 0.9))
+        for row in self.rows:
+            video = out / f"motion_{row['planner']}.mp4"
+            row["video"] = motion_video(video, row, row["planner"], self.problem, [goal])
+        for run in self.runs:
+            run["video"] = motion_video(out / f"{run['run']}.mp4", run, run["run"], self.problem)
+        videos = [r["video"] for r in self.rows + self.runs]
+        if not videos:
+            return ""
+        frames = sum(v["frames"] for v in videos)
+        seconds = sum(v["render_seconds"] for v in videos)
+        return (
+            f"\nVideos: {', '.join(v['file'] for v in videos)} ({frames} frames rendered and "
+            f"encoded in {seconds:.1f} s, {seconds / frames * 1e3:.0f} ms a frame)\n"
+        )
 
     def _render(self, out: Path, goal_tip: np.ndarray) -> None:
         from iiwa_needle_description.render import render_strip

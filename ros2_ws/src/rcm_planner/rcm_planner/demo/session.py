@@ -140,6 +140,7 @@ class DemoSession:
             "_times": times.tolist(),
             "_rcm": rcm.tolist(),
             "_measured": measured.tolist(),
+            "_planned_tips": self._tips(reference),
         }
 
     def hybrid(self, name: str, **request) -> dict:
@@ -159,12 +160,14 @@ class DemoSession:
             v for v in (body_entry_violation(on_axis, q, self.data) for q in measured) if v
         ]
         body, point = self.planner.patient, self.problem.constraint.point
-        tools = [self.data.tool(q) for q in measured]
-        inside = [
+        # The RCM error of each sample with the tip in the body; NaN outside it.
+        rcm = [
             tool_geometry(base, tip, point).rcm_distance
-            for base, tip in tools
             if body.depth_value(tip) < 1.0
+            else math.nan
+            for base, tip in (self.data.tool(q) for q in measured)
         ]
+        inside = [error for error in rcm if not math.isnan(error)]
         return {
             "run": name,
             "phases": [
@@ -180,8 +183,15 @@ class DemoSession:
             "samples_inserted": len(inside),
             "outside_or_through_port": not violations,
             "first_violation": violations[0] if violations else "",
+            "_times": times.tolist(),
+            "_rcm": rcm,
             "_measured": measured.tolist(),
+            "_planned_tips": self._tips([p.positions for p in response.trajectory.points]),
         }
+
+    def _tips(self, configurations) -> list:
+        """Needle-tip positions [m] of planned configurations."""
+        return [self.data.tool(np.asarray(q))[1].tolist() for q in configurations]
 
 
 def _seconds(duration) -> float:
