@@ -19,6 +19,7 @@ from std_srvs.srv import Trigger
 from test_bag_tools import rcm, validate_mcap
 
 from rcm_planner.bag import BagError, BagReader
+from rcm_planner.port_frame import TF2_INSTALLED
 
 RECORDER = shutil.which("recorder_node")
 
@@ -192,16 +193,19 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     assert rcm(["bag", "repair", str(bag)]) == 0
     validate_mcap(bag / "killed_0.mcap")
     with AnyReader([bag]) as reader:
-        # The stream's joint states, and the /tf and /tf_static the recorder wrote with them.
+        # The stream's joint states, and the /tf and /tf_static the recorder writes with them
+        # where tf2_msgs is not installed.
         topics = {c.topic: c for c in reader.connections}
-        assert sorted(topics) == ["/joint_states", "/tf", "/tf_static"]
+        written = [] if TF2_INSTALLED else ["/tf", "/tf_static"]
+        assert sorted(topics) == ["/joint_states", *written]
         connection = topics["/joint_states"]
         counts = [
             reader.deserialize(raw, connection.msgtype).position[0]
             for _, _, raw in reader.messages(connections=[connection])
         ]
         last = max(t for _, t, _ in reader.messages(connections=[connection]))
-        assert topics["/tf"].msgcount == 0  # one joint of the robot's seven: nothing to pose
+        # One joint of the robot's seven: nothing to pose.
+        assert TF2_INSTALLED or topics["/tf"].msgcount == 0
     assert len(counts) > 100 and counts == [
         counts[0] + k for k in range(len(counts))
     ]  # nothing missing

@@ -18,7 +18,7 @@ from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
 from rcm_planner.core.frames import PORT_FRAME, FrameTree, compose
-from rcm_planner.recorder_node import TF2_INSTALLED
+from rcm_planner.port_frame import TF2_INSTALLED
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -144,6 +144,12 @@ def recorded_plan(processes, ros_node, tmp_path):
     )
     client = RcmPlannerClient(node=ros_node)
     processes.wait_for_plan_service(client, timeout=30)
+
+    def recording() -> bool:
+        subscribers = ros_node.get_subscriptions_info_by_topic("/joint_states")
+        return any(i.node_name == "recorder_node" for i in subscribers)
+
+    spin_until(client._executor, recording, 30, "the recorder on /joint_states")
     goal = load_problem("seed_strict").goal
     response = client.plan(goal=goal, planner="rrt_connect", seed=2, execute=True, timeout=60)
     assert response.success, response.message
@@ -159,15 +165,22 @@ def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(reco
     from test_bag_tools import rcm
 
     states, moving, static, connections = read_transforms(recorded_plan)
-    for topic in ("/tf", "/tf_static"):
+    for topic in ("/tf", "/tf_static"):  # the standard definition, written by us or recorded
         assert connections[topic].msgtype == TF_TYPE
-        assert (
-            connections[topic].msgdef.data == TYPESTORE.generate_msgdef(TF_TYPE, ros_version=2)[0]
-        )
+        assert connections[topic].digest == TYPESTORE.hash_rihs01(TF_TYPE)
+        definition = connections[topic].msgdef.data
+        if not TF2_INSTALLED:
+            assert definition == TYPESTORE.generate_msgdef(TF_TYPE, ros_version=2)[0]
+        assert definition.startswith("geometry_msgs/TransformStamped[] transforms\n")
     qos = {t: connections[t].ext.offered_qos_profiles for t in ("/tf", "/tf_static")}
-    assert [p.durability.name for p in qos["/tf_static"]] == ["TRANSIENT_LOCAL"]
+    # One offer written by the recorder; live (tf2_msgs installed), the simulator's and the
+    # planner's static broadcasters.
+    assert {p.durability.name for p in qos["/tf_static"]} == {"TRANSIENT_LOCAL"}
     assert [p.durability.name for p in qos["/tf"]] == ["VOLATILE"]
-    assert set(moving) == set(states) and len(moving) >= 100, (len(moving), len(states))
+    # Written by the recorder: one /tf per joint state. Recorded live, the subscription to /tf may
+    # start a few messages after the one to /joint_states.
+    assert set(moving) <= set(states) and len(moving) >= 100, (len(moving), len(states))
+    assert TF2_INSTALLED or set(moving) == set(states)
 
     model = mjcf.build_model()
     mj_data = mujoco.MjData(model)
@@ -187,7 +200,9 @@ def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(reco
     assert rcm(["inspect", str(recorded_plan)]) == 0
     out = capsys.readouterr().out
     assert "world -> needle_tip: chained (world > iiwa_link_0 > iiwa_link_1 >" in out
-    assert "/tf_static: 2 frames: iiwa_link_0, rcm_port" in out
+    static_line = next(line for line in out.splitlines() if "/tf_static:" in line)
+    assert static_line.startswith("  /tf_static: 2 frames: ") and "iiwa_link_0" in static_line
+    assert "rcm_port" in static_line
 
 
 def test_inspect_reports_the_frames_and_bags_without_tf_still_open(tmp_path, capsys, ros_node):

@@ -10,7 +10,8 @@ Publishes
   /joint_states (sensor_msgs/JointState), every 1/publish_rate s of sim time: name iiwa_joint_1..7,
       position [rad], velocity [rad/s], effort [Nm] (servo torque; gravity is compensated apart).
       header.stamp: sim time with publish_clock, else wall-clock time.
-  /clock (rosgraph_msgs/Clock), with publish_clock only: sim time, with each joint state.
+  /clock (rosgraph_msgs/Clock), with publish_clock only; /tf, /tf_static where tf2_msgs is
+      installed (iiwa_sim.transforms): with each joint state.
   /robot_description (std_msgs/String; reliable, transient local, depth 1): the URDF, once.
   /iiwa/trajectory_status (rcm_msgs/TrajectoryStatus; reliable, transient local, depth 1): every
       goal's state changes (executing, succeeded, preempted, rejected with the reason, canceled).
@@ -91,6 +92,7 @@ from .execution import (
 )
 from .physics import Goal, GoalState, Physics, Snapshot
 from .trajectory import GoalError, Trajectory, check_positions, check_trajectory
+from .transforms import TF2_INSTALLED, LiveTransforms
 
 PARAMETERS = {  # name: (default, description); a type instead of a default: unset unless given
     "physics_rate": (1000.0, "physics steps per second of sim time [Hz]"),
@@ -131,8 +133,7 @@ def _publish_every(physics_rate: float, publish_rate: float, logger) -> int:
     steps = max(1, round(physics_rate / publish_rate))
     if not math.isclose(steps * publish_rate, physics_rate, rel_tol=1e-9):
         logger.warning(
-            f"publish_rate {publish_rate} Hz is not physics_rate / an integer: "
-            "publishing every "
+            f"publish_rate {publish_rate} Hz is not physics_rate / an integer: publishing every "
             f"{steps} steps ({physics_rate / steps:.6g} Hz)"
         )
     return steps
@@ -151,9 +152,7 @@ class SimNode(Node):
             value["physics_rate"], value["publish_rate"], self.get_logger()
         )
         spec = mjcf.build_spec(urdf_path(), timestep=1.0 / value["physics_rate"])
-        mjcf.add_shapes(
-            spec, self._load_scene(value["problem"])
-        )  # world geoms only: ids unchanged
+        mjcf.add_shapes(spec, self._load_scene(value["problem"]))  # world geoms: ids unchanged
         self.physics = Physics(
             spec.compile(),
             self._initial_positions(value["initial_pose"], value["initial_positions"], spec),
@@ -170,9 +169,8 @@ class SimNode(Node):
         self._create_interfaces()
         self.get_logger().info(
             f"simulating {urdf_path().name} at {value['physics_rate']:g} Hz, real_time_factor "
-            f"{self._rtf:g}, "
-            f"joint states every {publish_every} steps, /clock "
-            f"{'on' if self._publish_clock else 'off'}, "
+            f"{self._rtf:g}, joint states every {publish_every} steps, /clock "
+            f"{'on' if self._publish_clock else 'off'}, /tf {'on' if self._tf else 'off'}, "
             f"actions: {', '.join(server.name for server in self._servers)}"
         )
 
@@ -227,6 +225,7 @@ class SimNode(Node):
             String(data=urdf_path().read_text())
         )
         self._publish_status(0, GoalState.IDLE, "", self.physics.time)
+        self._tf = LiveTransforms(self, self.physics.model, LATCHED) if TF2_INSTALLED else None
         self.create_subscription(
             JointTrajectory, "/iiwa/joint_trajectory", self._on_trajectory, 10
         )
@@ -313,9 +312,8 @@ class SimNode(Node):
 
     def _on_state(self, snapshot: Snapshot) -> None:
         self._latest = snapshot
-        stamp = (
-            sim_time_msg(snapshot.time) if self._publish_clock else self.get_clock().now().to_msg()
-        )
+        clock = self._publish_clock
+        stamp = sim_time_msg(snapshot.time) if clock else self.get_clock().now().to_msg()
         if self._clock_pub is not None:
             self._clock_pub.publish(Clock(clock=stamp))
         msg = JointState(
@@ -326,6 +324,8 @@ class SimNode(Node):
         )
         msg.header.stamp = stamp
         self._joint_state_pub.publish(msg)
+        if self._tf is not None:
+            self._tf.publish(snapshot.positions, stamp)
 
     def _on_status(self, goal_id: int, state: GoalState, reason: str, sim_time: float) -> None:
         self._publish_status(goal_id, state, reason, sim_time)

@@ -60,6 +60,7 @@ from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
 from .node_support import declare_settings, spin_until, stop_on_signals, without_node_name
+from .port_frame import TF2_INSTALLED, PortFramePublisher
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -92,6 +93,7 @@ class PlannerNode(Node):
         self._constraint_pub = self.create_publisher(
             RcmConstraintMsg, "/rcm_planner/rcm_constraint", LATCHED
         )
+        self._port_frame = PortFramePublisher(self, LATCHED) if TF2_INSTALLED else None
         self._executor = TrajectoryExecutor(self, poll_future)
         self.state_listener = self._joint_state_listener(state_listener_args)
         self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
@@ -108,7 +110,7 @@ class PlannerNode(Node):
                 scene=self.planner.problem.obstacles,
             )
         )
-        self._constraint_pub.publish(constraint_to_msg(self._active_constraint))
+        self._publish_constraint(self._active_constraint)
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
             f"{self.planner.settings.default_planner}, services /rcm_planner/plan, "
@@ -311,7 +313,7 @@ class PlannerNode(Node):
             changed = message != constraint_to_msg(self._active_constraint)
             self._active_constraint = constraint
         if changed:  # latched: a late subscriber gets the one that is active
-            self._constraint_pub.publish(message)
+            self._publish_constraint(constraint)
         data = self.robot.create_data()
         tips = np.array([data.tool(q)[1] for q in timed.positions])
         self._trajectory_pub.publish(trajectory)
@@ -325,6 +327,11 @@ class PlannerNode(Node):
                 scene=self.planner.problem.obstacles,
             )
         )
+
+    def _publish_constraint(self, constraint) -> None:
+        self._constraint_pub.publish(constraint_to_msg(constraint))
+        if self._port_frame is not None:
+            self._port_frame.publish(constraint)
 
     def _simulator_silence(self):
         """A watchdog for an execution: a killed simulator sends no result (and DDS may take many

@@ -17,7 +17,6 @@ live /tf topics are then not recorded, so a bag never holds two sources of one f
 from __future__ import annotations
 
 import functools
-import importlib.util
 import sys
 import time
 from datetime import datetime
@@ -43,6 +42,7 @@ from .bag.definitions import DefinitionError, message_class, message_definition,
 from .bag.transforms import TF_STATIC_TOPIC, TF_TOPIC, TransformSynthesizer, tf_topics
 from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriter, Topic, qos_profile
 from .node_support import stop_on_signals
+from .port_frame import TF2_INSTALLED
 
 JOINT_STATES, CONSTRAINT = "/joint_states", "/rcm_planner/rcm_constraint"
 DEFAULT_TOPICS = [
@@ -59,7 +59,6 @@ DEFAULT_TOPICS = [
     "/iiwa/trajectory_status",
     "/robot_description",
 ]
-TF2_INSTALLED = importlib.util.find_spec("tf2_msgs") is not None
 # Room for the messages that arrive while a chunk is compressed and written.
 SUBSCRIPTION_DEPTH = 100
 
