@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes foxglove/rcm_planner.json, the Foxglove layout for our bags and the live view
+"""Writes layouts/foxglove.json, the Foxglove layout for our bags and the live view
 (`rcm bringup --foxglove`), with foxglove-sdk's layout types: the 3D panel (the robot from
 /robot_description posed by /tf, the planner's markers: RCM and safety spheres, port normal,
 start/goal tip spheres, planned tip path, table, torso), a plot of the RCM error against the
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-LAYOUT = Path(__file__).resolve().parents[1] / "foxglove" / "rcm_planner.json"
+LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "foxglove.json"
 STATUS = "/iiwa/trajectory_status"
 # TrajectoryStatus.state: IDLE, EXECUTING, SUCCEEDED, PREEMPTED, REJECTED, CANCELED
 STATES = ("idle", "executing", "succeeded", "preempted", "rejected", "canceled")

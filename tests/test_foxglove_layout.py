@@ -10,7 +10,7 @@ from rcm_planner.live_view import MARKERS, RELAYED, TF
 from rcm_planner.recorder_node import DEFAULT_TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYOUT = ROOT / "foxglove" / "rcm_planner.json"
+LAYOUT = ROOT / "layouts" / "foxglove.json"
 
 
 def _values(node):

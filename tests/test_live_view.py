@@ -162,15 +162,24 @@ class JointStates:
         self._thread.join()
 
 
-async def _watch(port: int, seconds: float) -> dict[str, list]:
+SUCCEEDED = 2  # rcm_msgs/TrajectoryStatus.state
+
+
+async def _watch(port: int, start_motion, timeout: float = 30.0) -> dict[str, list]:
+    """What the live view sends from subscribing until the motion, started once the frames are
+    flowing to this client, has succeeded (its trajectory status says so)."""
     connection = await connect(port)
     client = FoxgloveClient(connection)
     topics = ["/tf", "/rcm_planner/markers", "/robot_description", "/iiwa/trajectory_status"]
     await client.wait_for_channels(topics, 20)
     await client.subscribe(topics)
     received = {topic: [] for topic in topics}
-    async for topic, _, message in client.messages(seconds):
+    async for topic, _, message in client.messages(timeout):
         received[topic].append(message)
+        if topic == "/tf" and len(received["/tf"]) == 1:
+            start_motion()
+        if topic == "/iiwa/trajectory_status" and message.state == SUCCEEDED:
+            break
     await connection.close()
     received["channels"] = client.channels
     return received
@@ -189,16 +198,19 @@ def test_live_view_streams_the_robot_frames_markers_and_description(processes, r
     goal = load_problem("seed_strict").goal
     planned = client.plan(goal=goal, planner="rrt_connect", seed=2, timeout=60)
     assert planned.success, planned.message
-    # Executed through the simulator's topic while the client watches: the frames move.
+    # Executed through the simulator's topic while the client watches.
     commands = ros_node.create_publisher(JointTrajectory, "/iiwa/joint_trajectory", 10)
     spin_until(client._executor, lambda: commands.get_subscription_count() > 0, 20, "the sim")
     states = JointStates(ros_node, client._executor)
-    commands.publish(planned.trajectory)
+    trajectory = planned.trajectory
+    trajectory.header.stamp.sec = trajectory.header.stamp.nanosec = 0  # start when received
     try:
-        received = asyncio.run(_watch(port, seconds=3.0))
+        received = asyncio.run(_watch(port, lambda: commands.publish(trajectory)))
     finally:
         states.stop()
     assert live.poll() is None, processes.log(live)
+    os.killpg(live.pid, signal.SIGINT)
+    assert live.wait(20) == 0, processes.log(live)
 
     channels = received["channels"]
     assert channels["/tf"]["schemaName"] == "foxglove.FrameTransforms"
@@ -226,7 +238,7 @@ def test_live_view_streams_the_robot_frames_markers_and_description(processes, r
     assert entities["rcm_planner/2"].arrows and len(entities["rcm_planner/5"].lines[0].points) > 2
     assert entities["rcm_planner_scene/100"].cubes and entities["rcm_planner_scene/101"].spheres
     assert received["/robot_description"][-1].data == urdf_path().read_text()
-    assert received["/iiwa/trajectory_status"], "no trajectory status"
+    assert received["/iiwa/trajectory_status"][-1].state == SUCCEEDED, processes.log(live)
 
 
 def test_a_taken_port_is_one_clear_line_and_the_bringup_runs_on(processes, tmp_path):

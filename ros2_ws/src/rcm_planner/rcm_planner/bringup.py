@@ -306,7 +306,7 @@ def add_command(subparsers) -> None:
         "--foxglove",
         action="store_true",
         help="also serve a Foxglove live view (WebSocket; open it in Foxglove with "
-        "foxglove/rcm_planner.json)",
+        "layouts/foxglove.json)",
     )
     bringup.add_argument(
         "--port", type=int, default=8765, help="live view port (default: %(default)s)"

@@ -72,6 +72,9 @@ class _Subscribers:
         with self.lock:
             self.new.add(channel.topic)
 
+    def on_unsubscribe(self, client, channel) -> None:
+        """Nothing to do: the server stops sending by itself."""
+
 
 class LiveView(Node):
     def __init__(self):

@@ -19,7 +19,7 @@ LOOKAT, DISTANCE, AZIMUTH, ELEVATION = (0.62, 0.45, 0.35), 1.8, -55.0, -20.0
 
 def _caption(label: str, moment: float, speed: int, rcm_error: float) -> str:
     pace = f" (x{speed})" if speed > 1 else ""
-    error = "needle outside" if math.isnan(rcm_error) else f"RCM error {rcm_error * 1e3:.2f} mm"
+    error = "needle outside" if math.isnan(rcm_error) else f"RCM error {rcm_error * 1e3:.3f} mm"
     return f"{label}   t = {moment:5.2f} s{pace}   {error}"
 
 
