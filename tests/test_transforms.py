@@ -17,7 +17,7 @@ from rcm_planner.bag.transforms import TF_TYPE, TransformSynthesizer, tf_topics
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
-from rcm_planner.core.frames import PORT_FRAME, FrameTree, compose
+from rcm_planner.core.frames import PORT_FRAME, FrameTree
 from rcm_planner.port_frame import TF2_INSTALLED
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -55,10 +55,13 @@ def test_every_link_frame_matches_mujoco():
     mj_data, data = mujoco.MjData(model), robot.create_data()
     rng = np.random.default_rng(4)
     for q in rng.uniform(robot.lower, robot.upper, (200, 7)):
-        edges = {t.child: t for t in tree.static() + tree.moving(data, q)}
+        edges = {
+            t.child: (t.parent, _pose(t.translation, t.rotation))
+            for t in tree.static() + tree.moving(data, q)
+        }
         for frame in tree.frames[1:]:
             distance, angle = pose_errors(
-                compose(edges, frame, "world"), mujoco_pose(model, mj_data, frame, q)
+                _chain(edges, frame), mujoco_pose(model, mj_data, frame, q)
             )
             assert distance < 1e-9 and angle < 1e-7, (frame, distance, angle)
 
@@ -86,12 +89,16 @@ def _stamp(header) -> int:
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
-def _matrix(transform) -> np.ndarray:
-    rotation, translation = transform.rotation, transform.translation
+def _pose(translation, quaternion_xyzw) -> np.ndarray:
     pose = np.eye(4)
-    pose[:3, :3] = Rotation.from_quat([rotation.x, rotation.y, rotation.z, rotation.w]).as_matrix()
-    pose[:3, 3] = [translation.x, translation.y, translation.z]
+    pose[:3, :3] = Rotation.from_quat(quaternion_xyzw).as_matrix()
+    pose[:3, 3] = translation
     return pose
+
+
+def _matrix(transform) -> np.ndarray:
+    r, t = transform.rotation, transform.translation
+    return _pose([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
 
 
 def _chain(edges: dict, frame: str) -> np.ndarray:

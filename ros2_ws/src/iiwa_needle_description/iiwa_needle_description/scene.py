@@ -171,7 +171,7 @@ class Shape:
     def rotation(self) -> np.ndarray:
         """Orientation in the base frame (capsules: z along a -> b)."""
         if self.kind == "capsule":
-            return _z_onto(self.b - self.a)
+            return z_onto(self.b - self.a)
         return rpy_matrix(self.rpy) if self.rpy is not None else np.eye(3)
 
     @property
@@ -190,7 +190,7 @@ class Shape:
         return ROLE_RGBA[self.role]
 
 
-def _z_onto(direction: np.ndarray) -> np.ndarray:
+def z_onto(direction: np.ndarray) -> np.ndarray:
     """A rotation taking the z axis onto `direction` (identity for a zero vector)."""
     length = float(np.linalg.norm(direction))
     if length == 0.0:

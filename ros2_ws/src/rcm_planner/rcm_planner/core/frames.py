@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from iiwa_needle_description.scene import z_onto
+
 from .robot import RobotData, RobotModel
 
 PORT_FRAME = "rcm_port"
@@ -40,14 +42,6 @@ class FrameTransform:
             np.array([quaternion.x, quaternion.y, quaternion.z, quaternion.w]),
         )
 
-    def matrix(self) -> np.ndarray:
-        """4x4 homogeneous transform taking child coordinates to parent coordinates."""
-        x, y, z, w = self.rotation
-        result = np.eye(4)
-        result[:3, :3] = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-        result[:3, 3] = self.translation
-        return result
-
 
 class FrameTree:
     """The link tree of a RobotModel: static edges once, moving edges per configuration."""
@@ -62,15 +56,11 @@ class FrameTree:
         for child in links:
             joint_frame = model.frames[model.frames[child].parentFrame]
             parent = joint_frame.parentFrame
-            if parent == child or model.frames[parent].type != pin.FrameType.BODY:
-                continue  # the root link
+            if model.frames[parent].type != pin.FrameType.BODY:
+                continue  # the root link, below which is only the universe
             moving = model.frames[child].parentJoint != 0
             self._edges.append((parent, child, moving))
         self.frames = tuple(model.frames[i].name for i in links)
-
-    def parent_of(self) -> dict[str, str]:
-        names = self.robot.model.frames
-        return {names[child].name: names[parent].name for parent, child, _ in self._edges}
 
     def static(self) -> list[FrameTransform]:
         """Edges that no joint moves (the base in the world)."""
@@ -91,30 +81,8 @@ class FrameTree:
 
 def port_transform(point, outward_normal, parent: str = "world") -> FrameTransform:
     """The port frame: origin at the RCM point, z along the outward normal (z of the parent when
-    the constraint has no normal), x and y completing a right-handed frame."""
-    normal = np.asarray(outward_normal, dtype=float)
-    length = float(np.linalg.norm(normal))
-    z = normal / length if length > 0.0 else np.array([0.0, 0.0, 1.0])
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    rotation = np.column_stack([x, np.cross(z, x), z])
+    the constraint has no normal)."""
+    rotation = z_onto(np.asarray(outward_normal, dtype=float))
     return FrameTransform.from_se3(
         parent, PORT_FRAME, pin.SE3(rotation, np.asarray(point, dtype=float))
     )
-
-
-def compose(transforms: dict[str, FrameTransform], target: str, root: str) -> np.ndarray:
-    """Pose (4x4) of frame `target` in `root`, chaining child -> parent transforms keyed by child;
-    raises KeyError naming the first frame without a parent on the way."""
-    result = np.eye(4)
-    frame = target
-    for _ in range(len(transforms) + 1):  # a longer chain has a cycle
-        if frame == root:
-            return result
-        if frame not in transforms:
-            raise KeyError(frame)
-        edge = transforms[frame]
-        result = edge.matrix() @ result
-        frame = edge.parent
-    raise KeyError(f"{target}: its parents form a cycle")
