@@ -4,6 +4,7 @@ plans with every planner, executes in MuJoCo, retracts, records, and writes its 
 import json
 import subprocess
 
+import imageio_ffmpeg
 import numpy as np
 from rosbags.highlevel import AnyReader
 
@@ -47,9 +48,12 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     port_map = json.loads((out / "port_map.json").read_text())
     assert port_map["resolution"] == 0.04 and 0 < port_map["insertable"] < len(port_map["points"])
     assert "Port reachability map" in (out / "results.md").read_text()
+    for run in rows + runs:
+        check_video(out, run)
     counts = BagReader(out / "bag").counts
     assert counts["/joint_states"] > 500 and counts["/iiwa/active_trajectory"] >= 6
     assert counts["/rcm_planner/trajectory"] >= 6 and counts["/robot_description"] == 1
+    assert counts["/tf"] == counts["/joint_states"] and counts["/tf_static"] >= 1
     recorded = executed_rcm_errors_from_bag(out / "bag")
     assert len(recorded) == len(rows), recorded
     for row, from_bag in zip(rows, recorded):
@@ -97,6 +101,23 @@ def seed_motion_window(trajectory, problem) -> tuple[float, float] | None:
     duration = trajectory.points[-1].time_from_start
     started = _stamp(trajectory.header)
     return started, started + duration.sec + 1e-9 * duration.nanosec + 0.3
+
+
+def check_video(out, run):
+    """The run's MP4 exists, lasts its motion / speed (+-10 %), has the reported frame size, and
+    its first frame shows something (not one flat colour)."""
+    video = run["video"]
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(out / video["file"]))
+    expected = video["motion_seconds"] / video["speed"]
+    assert abs(seconds - expected) <= 0.1 * expected, (video, seconds)
+    assert run["duration"] <= video["motion_seconds"] <= run["duration"] + 5.0, video
+    reader = imageio_ffmpeg.read_frames(str(out / video["file"]))
+    meta = next(reader)
+    assert list(meta["size"]) == video["size"] == [480, 360]
+    width, height = meta["size"]
+    first = np.frombuffer(next(reader), np.uint8).reshape(height, width, 3)
+    reader.close()
+    assert first.std() > 20 and len(np.unique(first.reshape(-1, 3), axis=0)) > 100
 
 
 def _passing_report():

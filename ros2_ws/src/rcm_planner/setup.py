@@ -26,6 +26,7 @@ setup(
             "rcm = rcm_planner.cli:main",
             "planner_node = rcm_planner.nodes:planner_node",
             "recorder_node = rcm_planner.nodes:recorder_node",
+            "live_view = rcm_planner.nodes:live_view",
         ],
     },
 )

@@ -9,3 +9,7 @@ def planner_node() -> int:
 
 def recorder_node() -> int:
     return run_node("rcm_planner.recorder_node")
+
+
+def live_view() -> int:
+    return run_node("rcm_planner.live_view")

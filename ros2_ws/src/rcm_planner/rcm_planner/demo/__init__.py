@@ -7,7 +7,8 @@ report.
 Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
 and retraction runs), rcm_error.png (executed RCM error over time per planner),
 motion_<planner>.png, insertion.png and retraction.png (rendered strips of the executed motions
-with the patient), port_map.png / port_map.json (the port reachability map of the torso, coarse),
+with the patient), motion_<planner>.mp4, insertion.mp4 and retraction.mp4 (videos of them, see
+videos.py), port_map.png / port_map.json (the port reachability map of the torso, coarse),
 bag/ (the MCAP recording) and nodes.log (every node's output).
 """
 
