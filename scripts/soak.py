@@ -14,6 +14,9 @@ at the end. Prints a summary; exits 1 when a check fails:
     serves one at a time needs --clients x time_limit), each answer for its own start and goal
   * concurrency: the clients then send --per-client rrt_connect requests each, between their own
     start and goal; every path starts at its request's start and ends at its goal
+  * latency (reported, not judged): --latency-requests rrt_connect requests from one client, call
+    to response, against the planning_time the node reports and the same requests planned
+    offline; then from every client at once (scripts/soak_latency.py)
   * a single time-limited request is answered within 1.1 x time_limit + 0.3 s, whatever the outcome
   * resident memory grows by less than --max-rss-per-request kB per measured request (default
     16; a leaked trajectory is tens of kB), and the thread (/proc/<pid>/task) and
@@ -49,6 +52,7 @@ from soak_checks import (  # noqa: E402
     motion_pairs,
     run_requests,
 )
+from soak_latency import latency_summary, measure_latency  # noqa: E402
 
 from rcm_msgs.srv import PlanPath  # noqa: E402
 from rcm_planner.client import RcmPlannerClient  # noqa: E402
@@ -63,6 +67,7 @@ def soak(
     per_client: int = 5,
     warmup: int = 20,
     time_limit: float = 1.0,
+    latency_requests: int = 50,
     max_rss_kb_per_request: float = 16.0,
     alive=lambda: True,
     progress=None,
@@ -77,6 +82,7 @@ def soak(
             raise RuntimeError("a concurrent client did not see the plan service")
         report["overlap"] = check_overlap(contexts, pairs, time_limit)
         report["concurrent"] = check_concurrent_answers(contexts, pairs, per_client)
+        report["latency"] = measure_latency(client, contexts, pairs, latency_requests)
     finally:
         for ctx in contexts:
             ctx.close()
@@ -108,6 +114,7 @@ def summary(report: dict) -> str:
         f"answered in {overlap['wall']:.2f} s (allowed {overlap['allowed']:.2f} s)",
         f"concurrent    {report['concurrent']['answered']} answered in "
         f"{report['concurrent']['wall']:.2f} s, each for its own start and goal",
+        f"latency       {latency_summary(report['latency'])}",
         f"time_limit    {report['time_limit']['time_limit']:g} s -> answered in "
         f"{report['time_limit']['round_trip']:.3f} s (allowed "
         f"{report['time_limit']['allowed']:.3f} s)",
@@ -137,9 +144,18 @@ def parse_args(argv) -> argparse.Namespace:
     parser.add_argument(
         "--max-rss-per-request", type=float, default=16.0, help="kB per request (default 16)"
     )
+    parser.add_argument(
+        "--latency-requests",
+        type=int,
+        default=50,
+        help="requests per client for the latency figures (default 50)",
+    )
     parser.add_argument("--json", type=Path, help="also write the report here")
     args = parser.parse_args(argv)
-    if min(args.requests, args.clients, args.per_client) < 1 or args.time_limit <= 0:
+    if (
+        min(args.requests, args.clients, args.per_client, args.latency_requests) < 1
+        or args.time_limit <= 0
+    ):
         parser.error("--requests, --clients, --per-client and --time-limit must be positive")
     return args
 
@@ -188,6 +204,7 @@ def main(argv=None) -> int:
             per_client=args.per_client,
             warmup=args.warmup,
             time_limit=args.time_limit,
+            latency_requests=args.latency_requests,
             max_rss_kb_per_request=args.max_rss_per_request,
             alive=lambda: process.poll() is None,
             progress=lambda n, s: print(

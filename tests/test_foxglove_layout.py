@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from rcm_planner.live_view import MARKERS, RELAYED, TF
-from rcm_planner.recorder_node import DEFAULT_TOPICS
+from rcm_planner.recorder_settings import DEFAULT_TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUT = ROOT / "layouts" / "foxglove.json"

@@ -38,11 +38,15 @@ def test_short_soak_overlap_own_answers_time_limit_and_memory(planner, processes
         per_client=6,
         warmup=10,
         time_limit=1.0,
+        latency_requests=10,
         alive=lambda: process.poll() is None,
     )
     print(soak.summary(report))
     assert not report["failures"], soak.summary(report) + "\n" + processes.log(process)[-3000:]
     assert report["overlap"]["wall"] <= 1.5 and report["concurrent"]["answered"] == 24
+    latency = report["latency"]
+    assert latency["requests"] == 10 and len(latency["concurrent_latency_ms"]) == 4
+    assert latency["planning_time_ms"] > 0 and latency["offline_planning_time_ms"] > 0
     assert report["time_limit"]["round_trip"] <= report["time_limit"]["allowed"]
     memory = report["memory"]
     assert memory["answered"] == 200 and memory["rss_kb_per_request"] < 16.0

@@ -66,7 +66,6 @@ from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -90,6 +89,7 @@ from rcm_node_tools import (
     refuse_if_served,
     stop_on_signals,
 )
+from rcm_node_tools.qos import LATCHED
 
 from .execution import (
     ExecuteTrajectoryMessages,
@@ -119,9 +119,6 @@ PARAMETERS = {  # name: (default, description); a type instead of a default: uns
         "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none",
     ),
 }
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 def sim_time_msg(seconds: float) -> Time:

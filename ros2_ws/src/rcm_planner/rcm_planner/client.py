@@ -32,6 +32,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
+from rcm_node_tools.qos import SERVICES
 
 from .conversions import constraint_to_msg
 from .core import ErrorCode, RcmConstraint
@@ -75,9 +76,14 @@ class RcmPlannerClient:
         """Pass `node` to use your own (this client then spins it; do not spin it elsewhere)."""
         self._own_node = node is None
         self.node = node or rclpy.create_node(node_name)
-        self._client = self.node.create_client(PlanPath, SERVICE)
-        self._insertion_client = self.node.create_client(PlanInsertion, INSERTION_SERVICE)
-        self._port_map_client = self.node.create_client(PortMap, PORT_MAP_SERVICE)
+        # rcm_node_tools.qos.SERVICES says why 100 deep.
+        self._client = self.node.create_client(PlanPath, SERVICE, qos_profile=SERVICES)
+        self._insertion_client = self.node.create_client(
+            PlanInsertion, INSERTION_SERVICE, qos_profile=SERVICES
+        )
+        self._port_map_client = self.node.create_client(
+            PortMap, PORT_MAP_SERVICE, qos_profile=SERVICES
+        )
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
         self._trajectories = TrajectoryExecutor(self.node, self._spin_until)

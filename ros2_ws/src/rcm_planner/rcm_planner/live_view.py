@@ -30,7 +30,6 @@ from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
@@ -38,6 +37,7 @@ from visualization_msgs.msg import MarkerArray
 
 from rcm_msgs.msg import RcmConstraint
 from rcm_node_tools import spin_until, stop_on_signals
+from rcm_node_tools.qos import LATCHED
 
 from .bag.definitions import message_class, message_definition
 from .core import RobotModel
@@ -54,9 +54,6 @@ RELAYED = {
     "/iiwa/trajectory_status": ("rcm_msgs/msg/TrajectoryStatus", True),
 }
 TF, MARKERS = "/tf", "/rcm_planner/markers"
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 RESEND_PERIOD = 0.1  # s: how soon a new subscriber gets the latched messages
 
 

@@ -35,14 +35,10 @@ import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory
-from visualization_msgs.msg import MarkerArray
 
-from rcm_msgs.msg import RcmConstraint as RcmConstraintMsg
 from rcm_msgs.srv import PlanInsertion, PlanPath
 from rcm_node_tools import (
     AlreadyRunning,
@@ -51,10 +47,10 @@ from rcm_node_tools import (
     spin_until,
     stop_on_signals,
 )
+from rcm_node_tools.qos import SERVICES
 
 from .conversions import (
     constraint_from_msg,
-    constraint_to_msg,
     metrics_to_msg,
     trajectory_to_msg,
 )
@@ -67,14 +63,10 @@ from .core import (
 )
 from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
-from .markers import plan_markers
 from .node_support import declare_settings, without_node_name
-from .port_frame import TF2_INSTALLED, PortFramePublisher
+from .plan_publisher import PlanPublisher
 from .port_map_service import PortMapServer
 
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 JOINT_STATE_MAX_AGE = 1.0  # s: an older joint state is not a current start
 # s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
 JOINT_STATE_WAIT = 5.0
@@ -98,32 +90,29 @@ class PlannerNode(Node):
         self._joint_state: tuple[float, np.ndarray] | None = None  # (receive time, positions)
 
         requests = ReentrantCallbackGroup()
-        self._trajectory_pub = self.create_publisher(
-            JointTrajectory, "/rcm_planner/trajectory", LATCHED
+        self.plans = PlanPublisher(
+            self, self.robot, self.planner.problem.obstacles, lambda: self.port_map.markers
         )
-        self._markers_pub = self.create_publisher(MarkerArray, "/rcm_planner/markers", LATCHED)
-        self._constraint_pub = self.create_publisher(
-            RcmConstraintMsg, "/rcm_planner/rcm_constraint", LATCHED
-        )
-        self._port_frame = PortFramePublisher(self, LATCHED) if TF2_INSTALLED else None
         self._executor = TrajectoryExecutor(self, poll_future)
         self.state_listener = self._joint_state_listener(state_listener_args)
         refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
-        self.create_service(PlanPath, "/rcm_planner/plan", self._on_plan, callback_group=requests)
+        self.create_service(
+            PlanPath,
+            "/rcm_planner/plan",
+            self._on_plan,
+            qos_profile=SERVICES,
+            callback_group=requests,
+        )
         self.create_service(
             PlanInsertion,
             "/rcm_planner/plan_insertion",
             self._on_plan_insertion,
+            qos_profile=SERVICES,
             callback_group=requests,
         )
-        self.port_map = PortMapServer(self, self.planner, self._publish_markers, requests)
-        self._plan_markers = plan_markers(
-            self._active_constraint,
-            self.get_clock().now().to_msg(),
-            scene=self.planner.problem.obstacles,
-        )
-        self._publish_markers()
-        self._publish_constraint(self._active_constraint)
+        self.port_map = PortMapServer(self, self.planner, self.plans.maps, requests)
+        self.plans.constraint(self._active_constraint)
+        self.plans.scene(self._active_constraint, self.get_clock().now().to_msg())
         self.get_logger().info(
             f"ready: problem {self.planner.settings.problem}, default planner "
             f"{self.planner.settings.default_planner}, services /rcm_planner/plan, "
@@ -217,13 +206,15 @@ class PlannerNode(Node):
             self.get_logger().error(f"{what} request failed unexpectedly: {error!r}")
             response.success, response.error_code = False, int(ErrorCode.INVALID_REQUEST)
             response.message = f"internal error: {error!r}"
-        summary = f"{what}: {response.message}"
+        self.plans.later(self._log_answer, response.success, f"{what}: {response.message}")
+        return response
+
+    def _log_answer(self, success: bool, summary: str) -> None:
         # rclpy ties a severity to each logging call site: one call per severity.
-        if response.success:
+        if success:
             self.get_logger().info(summary)
         else:
             self.get_logger().warning(summary)
-        return response
 
     def _fail(self, response, code: ErrorCode, message: str) -> None:
         response.success, response.error_code, response.message = False, int(code), message
@@ -311,7 +302,9 @@ class PlannerNode(Node):
             result.message,
         )
         constraint = self.planner.request_constraint(constraint)
-        self._publish_plan(result.trajectory, trajectory, constraint)
+        with self._state_lock:  # the live RCM error is to the last plan's port
+            self._active_constraint = constraint
+        self.plans.plan(result.trajectory, trajectory, constraint)
         if request.execute:
             outcome = self._executor.execute(
                 trajectory, constraint.point, self._simulator_silence()
@@ -319,39 +312,6 @@ class PlannerNode(Node):
             response.message += f"; {outcome.describe()}"
             if not outcome.succeeded:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
-
-    def _publish_plan(self, timed, trajectory: JointTrajectory, constraint) -> None:
-        message = constraint_to_msg(constraint)
-        with self._state_lock:
-            changed = message != constraint_to_msg(self._active_constraint)
-            self._active_constraint = constraint
-        if changed:  # latched: a late subscriber gets the one that is active
-            self._publish_constraint(constraint)
-        data = self.robot.create_data()
-        tips = np.array([data.tool(q)[1] for q in timed.positions])
-        self._trajectory_pub.publish(trajectory)
-        markers = plan_markers(
-            constraint,
-            trajectory.header.stamp,
-            start_tip=tips[0],
-            goal_tip=tips[-1],
-            tip_path=tips,
-            scene=self.planner.problem.obstacles,
-        )
-        with self._state_lock:
-            self._plan_markers = markers
-        self._publish_markers()
-
-    def _publish_markers(self) -> None:
-        """The last plan's markers with the port map's, once there is one."""
-        with self._state_lock:
-            markers = [*self._plan_markers.markers, *self.port_map.markers]
-        self._markers_pub.publish(MarkerArray(markers=markers))
-
-    def _publish_constraint(self, constraint) -> None:
-        self._constraint_pub.publish(constraint_to_msg(constraint))
-        if self._port_frame is not None:
-            self._port_frame.publish(constraint)
 
     def _simulator_silence(self):
         """A watchdog for an execution: a killed simulator sends no result (and DDS may take many
@@ -399,6 +359,7 @@ def main(args=None, stop: threading.Event | None = None) -> int:
         listener.join()
         executor.shutdown()
         states.shutdown()
+        node.plans.later.close()  # the markers and log lines of the last answers
         node.state_listener.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -11,6 +11,7 @@ import numpy as np
 from geometry_msgs.msg import Point, Vector3
 
 from rcm_msgs.srv import PortMap as PortMapService
+from rcm_node_tools.qos import SERVICES
 
 from .core.port_map import DEFAULT_RESOLUTION, PortMap, PortMapResult, PortVerdict
 from .markers import PORT_MAP_NAMESPACE, port_map_markers
@@ -27,7 +28,11 @@ class PortMapServer:
         self._lock = threading.Lock()
         self._markers: list = []
         node.create_service(
-            PortMapService, SERVICE, self._on_request, callback_group=callback_group
+            PortMapService,
+            SERVICE,
+            self._on_request,
+            qos_profile=SERVICES,
+            callback_group=callback_group,
         )
 
     @property
