@@ -14,6 +14,9 @@ os.environ["ROS_DOMAIN_ID"] = os.environ.get("RCM_TEST_DOMAIN_ID", str(100 + os.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
+# The tests' helper modules assert too: their failures explained like the tests' own.
+pytest.register_assert_rewrite("sim_helpers")
+
 
 class Processes:
     """Processes started by one test, each in its own process group; all stopped at teardown

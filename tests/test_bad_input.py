@@ -25,8 +25,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from sim_helpers import status_dict
 from std_msgs.msg import Float64MultiArray
-from test_sim_node import status_dict
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rcm_msgs.msg import TrajectoryStatus

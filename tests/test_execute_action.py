@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from test_sim_node import status_dict
+from sim_helpers import status_dict
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rcm_msgs.msg import TrajectoryStatus

@@ -12,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from test_sim_node import NAMES, Q_SEED, SIM_NODE, Sim
+from sim_helpers import NAMES, Q_SEED, SIM_NODE, Sim
 
 from iiwa_needle_description import load_scene, mjcf, parse_shapes, problem_path
 from iiwa_needle_description.render import scene_model
