@@ -8,7 +8,7 @@ for malformed trajectories runs in a second DDS domain of its own.
 
 Unwritable bag paths are covered over DDS by tests/test_recorder.py
 (test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on) and offline by
-tests/test_bag_tools.py (test_writer_refuses_existing_unwritable_and_bad_settings).
+tests/test_bag_writer.py (test_writer_refuses_existing_unwritable_and_bad_settings).
 """
 
 import math

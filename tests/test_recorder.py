@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from bag_helpers import rcm, validate_mcap
 from rclpy.serialization import deserialize_message
 from recorder_publishers import make_messages
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from test_bag_tools import rcm, validate_mcap
 
 from rcm_planner.bag import BagError, BagReader
 from rcm_planner.port_frame import TF2_INSTALLED

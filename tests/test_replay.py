@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bag_helpers import LATCHED, T0, topic
 from rclpy.serialization import serialize_message
-from test_bag_tools import LATCHED, T0, topic
 
 from rcm_planner.bag import BagReader, BagWriter, qos_profile, repair_bag
 from rcm_planner.bringup import executable

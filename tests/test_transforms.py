@@ -169,7 +169,7 @@ def recorded_plan(processes, ros_node, tmp_path):
 
 
 def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(recorded_plan, capsys):
-    from test_bag_tools import rcm
+    from bag_helpers import rcm
 
     states, moving, static, connections = read_transforms(recorded_plan)
     for topic in ("/tf", "/tf_static"):  # the standard definition, written by us or recorded
@@ -213,7 +213,7 @@ def test_recorded_tf_composes_to_the_forward_kinematics_of_the_joint_states(reco
 
 
 def test_inspect_reports_the_frames_and_bags_without_tf_still_open(tmp_path, capsys, ros_node):
-    from test_bag_tools import rcm, write_sample
+    from bag_helpers import rcm, write_sample
 
     from rcm_planner.bag import BagReader, BagWriter
     from rcm_planner.bag.replay import Player
