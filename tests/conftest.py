@@ -1,10 +1,12 @@
 """Test set-up: DDS isolated to this machine and this run; every started process is cleaned up."""
 
+import contextlib
 import os
 import signal
 import subprocess
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -15,7 +17,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 # The tests' helper modules assert too: their failures explained like the tests' own.
-pytest.register_assert_rewrite("bag_helpers", "sim_helpers")
+pytest.register_assert_rewrite("bag_helpers", "bad_requests", "sim_helpers")
 
 
 class Processes:
@@ -76,17 +78,59 @@ def processes(tmp_path):
     started.stop_all()
 
 
-@pytest.fixture
-def ros_node():
-    """An rclpy context and node for the test process itself, shut down afterwards."""
+@contextlib.contextmanager
+def own_ros_node(name: str = "test", domain_id: int | None = None):
+    """An rclpy context and node for the test process itself (in `domain_id`, else ROS_DOMAIN_ID),
+    shut down on exit."""
     import rclpy
     from rclpy.context import Context
 
     context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node(f"test_{os.getpid()}_{time.monotonic_ns()}", context=context)
+    rclpy.init(context=context, **({"domain_id": domain_id} if domain_id is not None else {}))
+    node = rclpy.create_node(f"{name}_{os.getpid()}_{time.monotonic_ns()}", context=context)
     try:
         yield node
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy context and node for the test process itself, shut down afterwards."""
+    with own_ros_node() as node:
+        yield node
+
+
+@pytest.fixture(scope="module")
+def planner_alone(tmp_path_factory):
+    """planner_node with no simulator in its DDS domain (so "no /joint_states" and "execute while
+    the simulator is down" are real), a client of it, and answer(request): a call that checks the
+    node survived it; one per module that uses it."""
+    from rcm_planner.bringup import executable
+    from rcm_planner.client import RcmPlannerClient
+
+    processes = Processes(tmp_path_factory.mktemp("planner_alone"))
+    try:
+        with own_ros_node("bad_input") as node:
+            client = RcmPlannerClient(node=node)
+            try:
+                process = processes.start(
+                    "planner_node", [str(executable("rcm_planner", "planner_node"))]
+                )
+                processes.wait_for_plan_service(client, timeout=60)
+
+                def answer(request):
+                    """The planner's response to `request`; the node must survive it."""
+                    response = client.call(request, timeout=60)
+                    assert process.poll() is None, "planner_node died:\n" + processes.log(process)
+                    return response
+
+                yield SimpleNamespace(
+                    process=process, client=client, processes=processes, answer=answer
+                )
+                assert process.poll() is None, "planner_node died:\n" + processes.log(process)
+            finally:
+                client.destroy()
+    finally:
+        processes.stop_all()
