@@ -17,7 +17,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 # The tests' helper modules assert too: their failures explained like the tests' own.
-pytest.register_assert_rewrite("bag_helpers", "bad_requests", "sim_helpers")
+pytest.register_assert_rewrite("bag_helpers", "bad_requests", "insertion_helpers", "sim_helpers")
 
 
 class Processes:
