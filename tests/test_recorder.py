@@ -117,6 +117,13 @@ def test_records_every_topic_as_published(tmp_path, processes, ros):
         and answer.message == f"{sum(map(len, expected.values()))} messages in {bag}"
     )
 
+    times = assert_rosbags_reads_every_message_as_published(bag, expected)
+    assert_schemas_and_metadata_are_rosbag2s(bag, times)
+    assert_start_records_a_second_bag_that_sigterm_finishes(tmp_path, processes, ros, node)
+
+
+def assert_rosbags_reads_every_message_as_published(bag: Path, expected: dict) -> list:
+    """Returns the log times of the recorded messages."""
     with AnyReader([bag]) as reader:
         connections = {c.topic: c for c in reader.connections}
         assert {t: (c.msgtype, c.msgcount) for t, c in connections.items()} == {
@@ -145,7 +152,10 @@ def test_records_every_topic_as_published(tmp_path, processes, ros):
     )
     assert recorded["/rcm_planner/markers"][2][1].markers[0].text == "edge 2"
     assert recorded["/rcm_test/metrics"][1][1].planning_time == 1.5
+    return times
 
+
+def assert_schemas_and_metadata_are_rosbag2s(bag: Path, times: list):
     summary = validate_mcap(bag / "first_0.mcap")
     schemas = {s.name: s.data.decode() for s in summary.schemas.values()}
     assert schemas["sensor_msgs/msg/JointState"].count("\n" + "=" * 80 + "\nMSG: ") == 2
@@ -157,8 +167,10 @@ def test_records_every_topic_as_published(tmp_path, processes, ros):
         for t in info["topics_with_message_count"]
     )
 
-    # A second bag from ~/start, at the default path, gets the latched message again; SIGTERM
-    # finishes it.
+
+def assert_start_records_a_second_bag_that_sigterm_finishes(tmp_path, processes, ros, node):
+    """A second bag from ~/start, at the default path, gets the latched message again; SIGTERM
+    finishes it."""
     assert not ros.call("/recorder_node/start").success  # never into an existing bag
     ros.set_parameter("recorder_node", "output_dir", "")
     answer = ros.call("/recorder_node/start")
