@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
 ENV := source scripts/env.sh
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo lint test bench clean
 
 setup:
 	bash scripts/setup.sh
@@ -12,7 +12,16 @@ setup:
 demo: setup
 	$(ENV) && rcm demo
 
-test: setup
+# ruff's rules and format, and the size limits (scripts/check_sizes.py): all three run, so one
+# run reports every breach; fails if any does.
+lint: setup
+	$(ENV) && failed=0 \
+	  && { ruff check . || failed=1; } \
+	  && { ruff format --check . || failed=1; } \
+	  && { python scripts/check_sizes.py || failed=1; } \
+	  && exit $$failed
+
+test: lint
 	$(ENV) && python -m pytest tests -q -ra
 
 bench: setup
