@@ -126,7 +126,7 @@ class Physics:
     def _run(self) -> None:
         try:
             self._simulate()
-        except Exception:  # noqa: BLE001: whatever it is, the simulator must not go on without physics
+        except Exception:  # noqa: BLE001 (whatever it is, the simulator must not go on without physics)
             if self._stop.is_set():
                 return  # shutting down: a callback's publisher may be gone already
             self._log.fatal(f"physics thread failed:\n{traceback.format_exc()}")
