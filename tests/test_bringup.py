@@ -109,21 +109,26 @@ def test_a_dying_node_stops_the_others_and_is_named(bringup):
 def test_a_second_bringup_in_the_domain_is_refused_and_starts_nothing(bringup, tmp_path):
     process, output = bringup
     output.wait_for("ready", 30)
-    bag = tmp_path / "second_bag"
-    second = subprocess.run(
-        [str(executable("rcm_planner", "rcm")), "bringup", "--bag-dir", str(bag)],
-        capture_output=True,
-        text=True,
-        stdin=subprocess.DEVNULL,
-        timeout=60,
-    )
-    assert second.returncode == 1, second.stdout + second.stderr
-    domain = os.environ["ROS_DOMAIN_ID"]
-    assert f"another planner is running in ROS_DOMAIN_ID {domain}: process" in second.stderr
-    assert "planner_node" in second.stderr
-    assert "ROS_DOMAIN_ID=" in second.stderr.split("own, e.g.")[1]
-    assert "Traceback" not in second.stdout + second.stderr and not second.stdout
-    assert not bag.exists()
+    # rcm demo starts a bring-up of its own: refused the same way, before it writes anything.
+    for command, option in (("bringup", "--bag-dir"), ("demo", "--out")):
+        written = tmp_path / f"second_{command}"
+        second = subprocess.run(
+            [str(executable("rcm_planner", "rcm")), command, option, str(written)],
+            capture_output=True,
+            text=True,
+            stdin=subprocess.DEVNULL,
+            timeout=60,
+        )
+        assert second.returncode == 1, second.stdout + second.stderr
+        domain = os.environ["ROS_DOMAIN_ID"]
+        assert (
+            f"rcm {command}: error: another planner is running in ROS_DOMAIN_ID {domain}: "
+            "process" in second.stderr
+        ), second.stderr
+        assert "planner_node" in second.stderr
+        assert "ROS_DOMAIN_ID=" in second.stderr.split("own, e.g.")[1]
+        assert "Traceback" not in second.stdout + second.stderr and not second.stdout
+        assert not written.exists()
     assert process.poll() is None  # the first one runs on
 
 

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..bringup import Bringup, standard_nodes
+from ..bringup import Bringup, domain_taken, standard_nodes
 from .report import DEMO_PLANNERS, DemoReport, print_hybrid, print_row
 from .session import DemoSession, contour_error
 
@@ -60,12 +60,15 @@ def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) 
 
 
 def main(args) -> int:
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if reason := domain_taken():  # its nodes would refuse to start, one by one
+        print(f"rcm demo: error: {reason}", file=sys.stderr)
+        return 1
     out = Path(args.out)
     if (out / "bag").exists():  # the recorder never overwrites a bag: this run's replaces the last
         shutil.rmtree(out / "bag")
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     with (out / "nodes.log").open("w") as log, Bringup(log=log, echo=args.verbose) as bringup:
         session = DemoSession(bringup)
         report = DemoReport(session.problem)
