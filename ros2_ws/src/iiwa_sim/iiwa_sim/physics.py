@@ -101,10 +101,18 @@ class Physics:
         self.failed = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="physics")
+        # time.monotonic() [s] that the pacing puts sim time 0 at (moved on after a long stall)
+        self.wall_start = time.monotonic()
 
     @property
     def time(self) -> float:
         return self.data.time  # a float read: safe across threads
+
+    def paced(self, sim_time: float) -> float:
+        """The time.monotonic() [s] the pacing puts `sim_time` at (real_time_factor > 0): the
+        simulator's wall-clock stamps all come from this one schedule, so trajectory starts and
+        joint states line up exactly however late a thread publishes them."""
+        return self.wall_start + sim_time / self.real_time_factor
 
     def start(self) -> None:
         self._thread.start()
@@ -135,7 +143,7 @@ class Physics:
 
     def _simulate(self) -> None:
         model, data = self.model, self.data
-        wall_start = time.monotonic()
+        self.wall_start = time.monotonic()
         self._on_state(self.snapshot())
         for step in itertools.count(1):
             if self._stop.is_set():
@@ -151,7 +159,7 @@ class Physics:
                 self._on_state(self.snapshot())
             # real_time_factor 0: no sleep; mj_step releases the GIL, so the executor still runs.
             if self.real_time_factor > 0.0:
-                wall_start = self._pace(wall_start)
+                self.wall_start = self._pace(self.wall_start)
 
     def _pace(self, wall_start: float) -> float:
         ahead = self.data.time / self.real_time_factor - (time.monotonic() - wall_start)

@@ -9,7 +9,7 @@ current goal's reference, with the reference velocity fed forward.
 Publishes
   /joint_states (sensor_msgs/JointState), every 1/publish_rate s of sim time: name iiwa_joint_1..7,
       position [rad], velocity [rad/s], effort [Nm] (servo torque; gravity is compensated apart).
-      header.stamp: sim time with publish_clock, else wall-clock time.
+      header.stamp: sim time with publish_clock, else its wall-clock time on the physics' schedule.
   /clock (rosgraph_msgs/Clock), with publish_clock only; /tf, /tf_static where tf2_msgs is
       installed (iiwa_sim.transforms): with each joint state.
   /robot_description (std_msgs/String; reliable, transient local, depth 1): the URDF, once.
@@ -293,8 +293,18 @@ class SimNode(Node):
             return requested
         if self._rtf == 0.0:  # no relation between wall-clock and sim time
             return None
-        wall_delay = requested - 1e-9 * self.get_clock().now().nanoseconds
-        return self.physics.time + wall_delay * self._rtf
+        wall_delay = requested - 1e-9 * self.get_clock().now().nanoseconds  # wall_stamp inverted
+        return (time.monotonic() + wall_delay - self.physics.wall_start) * self._rtf
+
+    def wall_stamp(self, sim_time: float) -> Time:
+        """`sim_time` as a stamp: itself with publish_clock, else its wall-clock time on the
+        physics' schedule (Physics.paced); with real_time_factor 0 (no schedule) now."""
+        if self._publish_clock:
+            return sim_time_msg(sim_time)
+        now = self.get_clock().now().nanoseconds
+        if self._rtf > 0.0:
+            now -= round((time.monotonic() - self.physics.paced(sim_time)) * 1e9)
+        return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
 
     # --- topics ----------------------------------------------------------------------------------
 
@@ -322,8 +332,7 @@ class SimNode(Node):
 
     def _on_state(self, snapshot: Snapshot) -> None:
         self._latest = snapshot
-        clock = self._publish_clock
-        stamp = sim_time_msg(snapshot.time) if clock else self.get_clock().now().to_msg()
+        stamp = self.wall_stamp(snapshot.time)
         if self._clock_pub is not None:
             self._clock_pub.publish(Clock(clock=stamp))
         msg = JointState(
@@ -348,11 +357,7 @@ class SimNode(Node):
 
     def _publish_active(self, msg: JointTrajectory, start: float) -> None:
         active = JointTrajectory(joint_names=msg.joint_names, points=msg.points)
-        if self._publish_clock:
-            active.header.stamp = sim_time_msg(start)
-        else:  # the wall-clock time the physics reaches `start`
-            ahead = (start - self.physics.time) / self._rtf if self._rtf > 0.0 else 0.0
-            active.header.stamp = sim_time_msg(1e-9 * self.get_clock().now().nanoseconds + ahead)
+        active.header.stamp = self.wall_stamp(start)  # in the joint states' clock
         self._active_pub.publish(active)
 
     def _publish_status(
