@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/PlanInsertion.srv"
   "srv/PortMap.srv"
   "msg/TrajectoryStatus.msg"
+  "msg/PlanInfo.msg"
   "action/ExecuteTrajectory.action"
   DEPENDENCIES builtin_interfaces geometry_msgs trajectory_msgs action_msgs
 )

@@ -11,6 +11,7 @@ Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, 
           /rcm_planner/rcm_constraint rcm_msgs/RcmConstraint (transient local: the active
                                      constraint, the port of the last plan; bags take their port
                                      frame from it)
+          /rcm_planner/plan_info     rcm_msgs/PlanInfo (transient local; plan_info.py)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
           /rcm_planner/rcm_tolerance std_msgs/Float64 (m, the active tolerance, with each error:
                                      what plots draw the error against)
@@ -69,6 +70,7 @@ from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .markers import plan_markers
 from .node_support import declare_settings, without_node_name
+from .plan_info import PlanInfoPublisher
 from .port_frame import TF2_INSTALLED, PortFramePublisher
 from .port_map_service import PortMapServer
 
@@ -106,6 +108,7 @@ class PlannerNode(Node):
             RcmConstraintMsg, "/rcm_planner/rcm_constraint", LATCHED
         )
         self._port_frame = PortFramePublisher(self, LATCHED) if TF2_INSTALLED else None
+        self._plan_info = PlanInfoPublisher(self, LATCHED, self.planner)
         self._executor = TrajectoryExecutor(self, poll_future)
         self.state_listener = self._joint_state_listener(state_listener_args)
         refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
@@ -311,6 +314,7 @@ class PlannerNode(Node):
             result.message,
         )
         constraint = self.planner.request_constraint(constraint)
+        self._plan_info.publish(response, constraint)
         self._publish_plan(result.trajectory, trajectory, constraint)
         if request.execute:
             outcome = self._executor.execute(
