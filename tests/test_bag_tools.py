@@ -405,6 +405,7 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from rcm_planner.bag.inspection import execution
+    from rcm_planner.bag.sessions import Port
     from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
 
     problem = load_problem("seed_strict")
@@ -445,8 +446,9 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     rcm_errors = [
         tool_geometry(*data.tool(q), problem.constraint.point).rcm_distance for q in executed
     ]
-    result = execution(BagReader(tmp_path / "run"), problem.constraint.point)
-    assert (result.trajectories, result.samples) == (1, len(executed))
+    result = execution(BagReader(tmp_path / "run"), Port(problem.constraint.point, 0.01))
+    assert (len(result.trajectories), result.samples) == (1, len(executed))
+    assert not result.phases_known  # no /rcm_planner/plan_info: every executing state is judged
     assert result.rcm_max == pytest.approx(max(rcm_errors)) and result.rcm_mean == pytest.approx(
         np.mean(rcm_errors)
     )
@@ -458,7 +460,9 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "/joint_states" in out and "sensor_msgs/msg/JointState" in out and "300" in out
     assert "duration:  2.990 s" in out and f"max {max(rcm_errors) * 1e3:.3f} mm" in out
-    assert "joint tracking: max 0.0200 rad (iiwa_joint_4)" in out
+    assert "joint tracking (against each trajectory as the simulator executed it" in out
+    assert "max 20.000 mrad (iiwa_joint_4)" in out and "phases unknown" in out
+    assert "scene:     seed_patient (the planner's default; the bag names none" in out
 
 
 def test_cli_gives_clear_errors_for_bad_input(tmp_path, capsys):

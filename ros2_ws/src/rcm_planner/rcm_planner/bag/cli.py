@@ -1,7 +1,7 @@
 """The bag subcommands of `rcm`: add_bag_commands(subparsers) registers
 
   rcm replay BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--wait-for-subscribers S]
-  rcm inspect BAG [--problem P]
+  rcm inspect BAG [--problem P]   (P: where the bag names no scene; default the planner's)
   rcm bag repair PATH
 
 each with `handler(args) -> exit code` (0 ok, 1 the bag cannot be used, 2 bad arguments).
@@ -13,6 +13,8 @@ import sys
 
 
 def add_bag_commands(subparsers) -> None:
+    from ..cli_offline import default_problem
+
     replay = subparsers.add_parser(
         "replay",
         help="republish a bag's messages on their topics, "
@@ -43,13 +45,16 @@ def add_bag_commands(subparsers) -> None:
 
     inspect = subparsers.add_parser(
         "inspect",
-        help="topics, types, counts, duration; for a "
-        "recorded "
-        "execution the RCM and joint tracking errors",
+        help="topics, types, counts, duration, frames; for a recorded session each executed "
+        "trajectory and its phases, the RCM error while the needle is through the port and the "
+        "joint tracking",
     )
     inspect.add_argument("bag", help="bag directory or .mcap file")
     inspect.add_argument(
-        "--problem", default="seed_strict", help="problem whose RCM point and tolerance apply"
+        "--problem",
+        default=None,
+        help="the scene whose port applies where the bag names none (default: the planner's "
+        f"problem as the bag records it, else the planner's default, {default_problem()})",
     )
     inspect.set_defaults(handler=_inspect)
 

@@ -1,84 +1,44 @@
 """`rcm inspect`: what a bag holds, which frames its /tf and /tf_static carry and whether they
-chain from world to the needle tip, and, for a recorded execution, how well the robot kept the RCM
-and followed the commanded trajectory."""
+chain from world to the needle tip, and, for a recorded session, what was executed and how well:
+the RCM error while the needle was through the port (by each plan's phases on
+/rcm_planner/plan_info) and the joint tracking against each trajectory as the simulator executed
+it (/iiwa/active_trajectory, stamped with its start)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
 import numpy as np
 
+from . import sessions
 from .reader import BagReader
+from .sessions import JOINT_STATE_TYPE, JOINT_STATES, PLAN_INFO, PLAN_INFO_TYPE, TRAJECTORY
 
-JOINT_STATES, JOINT_STATE_TYPE = "/joint_states", "sensor_msgs/msg/JointState"
 TF_TOPICS, TF_TYPE = ("/tf", "/tf_static"), "tf2_msgs/msg/TFMessage"
 ROOT_FRAME, TIP_FRAME = "world", "needle_tip"
-# What the simulator executed, each stamped with its start time in the joint states' clock.
-TRAJECTORY, TRAJECTORY_TYPE = "/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"
 
 
 @dataclass
 class Execution:
     """The joint states recorded while trajectories were executing (all of them if the bag has no
-    trajectory), their RCM error [m] and, against the trajectories, their tracking error [rad]
-    (max and mean over all joints and samples)."""
+    trajectory); their RCM error [m] while the needle was through the port (with the bag's plan
+    phases; else while executing), and their tracking error [rad] against the trajectories (max
+    and mean over all joints and samples)."""
 
-    trajectories: int
+    trajectories: list[sessions.Executed]
     samples: int
-    rcm_max: float
-    rcm_mean: float
+    phases_known: bool  # the bag has the planner's /rcm_planner/plan_info
+    rcm_samples: int = 0
+    rcm_max: float | None = None
+    rcm_mean: float | None = None
+    tolerances: list[float] = field(default_factory=list)  # m, of the ports judged against
     tracking_max: float | None = None
     tracking_mean: float | None = None
     worst_joint: str = ""
 
 
-def _ordered(names, values, joint_names) -> np.ndarray | None:
-    """`values` (named by `names`) in the order of `joint_names`; None if one is missing."""
-    index = {name: i for i, name in enumerate(names)}
-    if len(values) != len(names) or any(name not in index for name in joint_names):
-        return None
-    return np.array([values[index[name]] for name in joint_names], dtype=float)
-
-
-def _stamp(header) -> int:
-    """ns: integers, as seconds since the epoch in a float lose sub-microsecond steps."""
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
-def _joint_states(reader: BagReader, joint_names) -> tuple[np.ndarray, np.ndarray]:
-    """Stamps [ns] and positions of the complete joint states."""
-    times, positions = [], []
-    for _, _, message in reader.decoded([JOINT_STATES]):
-        q = _ordered(message.name, message.position, joint_names)
-        if q is not None:
-            times.append(_stamp(message.header))
-            positions.append(q)
-    return np.array(times, dtype=np.int64), np.array(positions).reshape(-1, len(joint_names))
-
-
-def _trajectories(
-    reader: BagReader, joint_names, origin: int
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per executed trajectory: its point times [s since `origin` ns] (its start stamp plus
-    time_from_start, in the joint states' clock) and positions."""
-    result = []
-    for _, _, message in reader.decoded([TRAJECTORY]):
-        started = (_stamp(message.header) - origin) * 1e-9
-        points = [
-            (
-                started + p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
-                _ordered(message.joint_names, p.positions, joint_names),
-            )
-            for p in message.points
-        ]
-        if points and all(q is not None for _, q in points):
-            result.append((np.array([t for t, _ in points]), np.array([q for _, q in points])))
-    return result
-
-
-def _has(reader: BagReader, topic: str, msgtype: str) -> bool:
-    return topic in reader.topics and reader.topics[topic].type == msgtype
+_has = sessions.has
 
 
 def frame_parents(reader: BagReader) -> dict[str, dict[str, str]]:
@@ -126,54 +86,105 @@ def _chain_end(parents: dict[str, str]) -> str:
     return frame
 
 
-def execution(reader: BagReader, rcm_point: np.ndarray) -> Execution | None:
-    """None if the bag has no joint states with all the robot's joints (while executing)."""
+def execution(reader: BagReader, default: sessions.Port) -> Execution | None:
+    """None if the bag has no complete joint states (while executing). `default`: the port where
+    the bag names none (no plan, no /rcm_planner/rcm_constraint)."""
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
         return None
-    from ..core import JOINT_NAMES, RobotModel, tool_geometry
+    from ..core import JOINT_NAMES
 
-    stamps, positions = _joint_states(reader, JOINT_NAMES)
+    stamps, positions = sessions.joint_states(reader, JOINT_NAMES)
     origin = int(stamps[0]) if len(stamps) else 0
     times = (stamps - origin) * 1e-9
-    trajectories = (
-        _trajectories(reader, JOINT_NAMES, origin)
-        if _has(reader, TRAJECTORY, TRAJECTORY_TYPE)
-        else []
-    )
-    errors = []
-    if trajectories:
-        # A trajectory runs from its first point until its last, or until the next one arrives.
-        inside = np.zeros(len(times), dtype=bool)
-        for k, (point_times, reference) in enumerate(trajectories):
-            end = (
-                point_times[-1]
-                if k + 1 == len(trajectories)
-                else min(point_times[-1], trajectories[k + 1][0][0])
-            )
-            window = (times >= point_times[0]) & (times <= end)
-            inside |= window
-            interpolated = np.column_stack(
-                [
-                    np.interp(times[window], point_times, reference[:, j])
-                    for j in range(len(JOINT_NAMES))
-                ]
-            )
-            errors.append(np.abs(positions[window] - interpolated))
-        times, positions = times[inside], positions[inside]
-    if not len(times):
+    trajectories = sessions.executed(reader, JOINT_NAMES, origin)
+    sessions.windows(trajectories, times)
+    executing = np.zeros(len(times), dtype=bool)
+    for trajectory in trajectories:
+        executing |= trajectory.window
+    if not trajectories:
+        executing[:] = True
+    if not executing.any():
         return None
-    data = RobotModel().create_data()
-    rcm = np.array([tool_geometry(*data.tool(q), rcm_point).rcm_distance for q in positions])
-    result = Execution(len(trajectories), len(times), float(rcm.max()), float(rcm.mean()))
+    result = Execution(trajectories, int(executing.sum()), _has(reader, PLAN_INFO, PLAN_INFO_TYPE))
+    _rcm(result, reader, times, positions, default)
     if trajectories:
-        errors = np.vstack(errors)
+        per_trajectory = [sessions.tracking(t, times, positions) for t in trajectories]
+        for trajectory, errors in zip(trajectories, per_trajectory):
+            trajectory.tracking_max = float(errors.max()) if errors.size else None
+        errors = np.vstack(per_trajectory)
         result.tracking_max, result.tracking_mean = float(errors.max()), float(errors.mean())
         result.worst_joint = JOINT_NAMES[int(np.unravel_index(errors.argmax(), errors.shape)[1])]
     return result
 
 
-def report(reader: BagReader, problem: str = "seed_strict") -> str:
-    """The text of `rcm inspect`; `problem` gives the RCM point and tolerance."""
+def _rcm(result: Execution, reader, times, positions, default: sessions.Port) -> None:
+    """The RCM error of the joint states with the needle through the port, each against its
+    plan's port. Without plan phases (older bags): of every joint state while executing, against
+    the planner's constraint of the time (or `default`)."""
+    from ..core import RobotModel, tool_geometry
+
+    ports = sessions.constraints(reader)
+    judged = []  # (trajectory, mask, port)
+    for trajectory in result.trajectories:
+        if result.phases_known:
+            port = trajectory.plan.port if trajectory.plan is not None else None
+            judged.append((trajectory, sessions.inserted(trajectory, times), port))
+        else:
+            port = sessions.port_before(ports, trajectory.received)
+            judged.append((trajectory, trajectory.window, port))
+    if not result.trajectories:
+        judged.append((None, np.ones(len(times), dtype=bool), ports[-1][1] if ports else None))
+    data, errors, tolerances = RobotModel().create_data(), [], set()
+    for trajectory, mask, port in judged:
+        port = port or default
+        if not mask.any():
+            continue
+        own = [tool_geometry(*data.tool(q), port.point).rcm_distance for q in positions[mask]]
+        if trajectory is not None:
+            trajectory.rcm_max = max(own)
+        errors += own
+        tolerances.add(port.tolerance)
+    if errors:
+        result.rcm_samples, result.tolerances = len(errors), sorted(tolerances)
+        result.rcm_max, result.rcm_mean = float(np.max(errors)), float(np.mean(errors))
+
+
+def scene(reader: BagReader, problem: str | None) -> tuple[str, str]:
+    """The scene whose port applies where the bag names none, and where that comes from."""
+    from ..cli_offline import default_problem
+
+    named = sessions.problems(reader)
+    if problem is not None:
+        return problem, "--problem" + (f"; the bag's planner ran {', '.join(named)}" * bool(named))
+    if named:
+        return named[-1], f"planner_node's problem, from {PLAN_INFO}" + (
+            f" (it ran {', '.join(named)})" * (len(named) > 1)
+        )
+    return default_problem(), (
+        f"the planner's default; the bag names none: no {PLAN_INFO}, recorded before "
+        "planner_node published it or without the planner"
+    )
+
+
+def report(reader: BagReader, problem: str | None = None) -> str:
+    """The text of `rcm inspect`; `problem` (default: the bag's, else the planner's default)
+    gives the port where the bag names none."""
+    lines = _summary_lines(reader) + _frames_lines(reader)
+    if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
+        return "\n".join(lines)
+    from ..core import load_problem
+
+    name, source = scene(reader, problem)
+    lines.append(f"scene:     {name} ({source})")
+    constraint = load_problem(name).constraint
+    executed = execution(reader, sessions.Port(constraint.point, constraint.tolerance))
+    if executed is None:
+        lines.append(f"no complete joint state on {JOINT_STATES} to evaluate")
+        return "\n".join(lines)
+    return "\n".join(lines + _execution_lines(executed, name))
+
+
+def _summary_lines(reader: BagReader) -> list[str]:
     size = sum(path.stat().st_size for path in reader.files)
     start = datetime.fromtimestamp(reader.start * 1e-9, UTC).isoformat(timespec="milliseconds")
     lines = [
@@ -192,32 +203,65 @@ def report(reader: BagReader, problem: str = "seed_strict") -> str:
             f"  {name:<{width}}  {topic.type:<{type_width}}  {reader.counts[name]:>7}"
             + ("  latched" if latched else "")
         )
-    lines += _frames_lines(reader)
-    if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
-        return "\n".join(lines)
-    from ..core import load_problem
+    return lines
 
-    constraint = load_problem(problem).constraint
-    executed = execution(reader, constraint.point)
-    if executed is None:
-        lines.append(f"no complete joint state on {JOINT_STATES} to evaluate")
-        return "\n".join(lines)
-    if executed.trajectories:
-        plural = "y" if executed.trajectories == 1 else "ies"
-        lines.append(
-            f"execution: {executed.trajectories} trajector{plural} on {TRAJECTORY}, "
+
+def _trajectory_line(k: int, trajectory: sessions.Executed) -> str:
+    plan = trajectory.plan
+    head = f"  {k:>3}  {plan.kind if plan else '?':<10} {trajectory.duration:7.2f} s"
+    tracking = (
+        f"tracking {trajectory.tracking_max * 1e3:.3f} mrad"
+        if trajectory.tracking_max is not None
+        else "no joint state"
+    )
+    if plan is None:
+        return f"{head}  no plan of its points on {PLAN_INFO}, RCM not judged; {tracking}"
+    phases = ", ".join(f"{n} {t:.2f}" for n, t in zip(plan.phase_names, plan.phase_starts))
+    stretch = plan.through_port()
+    if stretch is None:
+        port = "never through the port"
+    else:
+        port = "through the port " + (
+            "all along" if plan.kind == "plan" else f"{stretch[0]:.2f}-{stretch[1]:.2f} s"
+        )
+        if trajectory.rcm_max is not None:
+            port += f" (RCM error max {trajectory.rcm_max * 1e3:.3f} mm)"
+    return f"{head}  phases {phases} s; {port}; {tracking}"
+
+
+def _execution_lines(executed: Execution, problem: str) -> list[str]:
+    count = len(executed.trajectories)
+    if count:
+        lines = [
+            f"execution: {count} trajector{'y' if count == 1 else 'ies'} on {TRAJECTORY}, "
             f"{executed.samples} joint states while executing"
+        ]
+        if executed.phases_known:
+            lines += [_trajectory_line(k + 1, t) for k, t in enumerate(executed.trajectories)]
+    else:
+        lines = [f"joint states: {executed.samples} (no trajectory on {TRAJECTORY})"]
+    tolerance = ", ".join(f"{t * 1e3:.2f}" for t in executed.tolerances)
+    if executed.phases_known:
+        what = (
+            f"RCM error while the needle is through the port ({executed.rcm_samples} joint states"
         )
     else:
-        lines.append(f"joint states: {executed.samples} (no trajectory on {TRAJECTORY})")
-    lines.append(
-        f"  RCM error ({problem}, tolerance {constraint.tolerance * 1e3:.2f} mm): "
-        f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm"
-    )
+        what = (
+            f"RCM error of every joint state while executing ({executed.rcm_samples}; phases "
+            f"unknown without {PLAN_INFO}: the needle outside the body counts too; the port of "
+            f"the planner's constraint, else {problem}'s"
+        )
+    if executed.rcm_max is None:
+        lines.append("  RCM error: no joint state with the needle through the port")
+    else:
+        lines.append(
+            f"  {what}; tolerance {tolerance} mm): "
+            f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm"
+        )
     if executed.tracking_max is not None:
         lines.append(
-            f"  joint tracking: max {executed.tracking_max:.4f} rad "
-            f"({executed.worst_joint}), "
-            f"mean {executed.tracking_mean:.4f} rad"
+            "  joint tracking (against each trajectory as the simulator executed it, at the joint "
+            f"states' stamps): max {executed.tracking_max * 1e3:.3f} mrad "
+            f"({executed.worst_joint}), mean {executed.tracking_mean * 1e3:.3f} mrad"
         )
-    return "\n".join(lines)
+    return lines

@@ -1,0 +1,323 @@
+"""`rcm inspect` on a recorded session over real nodes (simulator, planner, recorder): an insertion
+from outside the body, an rrt_connect plan from the measured joint state, a retraction and
+departure home. The bag must tell the truth: the scene and each plan's phases from the bag itself,
+the RCM error only while the needle is through the port, the joint tracking against each
+trajectory as the simulator executed it. Offline: the same reading of a bag written by hand."""
+
+import os
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import rclpy
+from builtin_interfaces.msg import Duration
+from conftest import Processes
+from rclpy.context import Context
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from test_bag_tools import rcm, stamp_of, topic
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from rcm_msgs.msg import PlanInfo, RcmConstraint
+from rcm_planner.bag import BagReader, BagWriter
+from rcm_planner.bag.inspection import execution
+from rcm_planner.bag.sessions import Port
+from rcm_planner.bringup import executable
+from rcm_planner.client import RcmPlannerClient
+from rcm_planner.core import JOINT_NAMES, RcmPlanner, project_to_rcm, tool_geometry
+from rcm_planner.demo.session import contour_error
+
+PLANNER = RcmPlanner()
+PROBLEM = PLANNER.problem  # the node's default: seed_patient
+PORT = PROBLEM.constraint
+DATA = PLANNER.robot.create_data()
+# rad: the demo's tracking error of its executed motions (README table: 0.46-0.78 mrad)
+DEMO_TRACKING = 1e-3
+# m: what rrt_connect's timed trajectory may add to the RCM error of its start and goal (README:
+# 0.02 mm typically, at most 0.12 mm over 182 random motions), and how far off the manifold a
+# measured start may be (the simulator reports a goal reached within 1e-4 rad per joint)
+RRT_CONNECT_EXCESS = 1.5e-4
+MEASURED_START = 1.5e-4
+
+
+def rcm_error(q) -> float:
+    return tool_geometry(*DATA.tool(np.asarray(q)), PORT.point).rcm_distance
+
+
+def _wait(executor, condition, what: str, timeout: float, processes) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        for process, _ in processes.running:
+            assert process.poll() is None, processes.log(process)
+        assert time.monotonic() < deadline, f"not within {timeout} s: {what}"
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _start(processes, bag) -> None:
+    home = ",".join(str(v) for v in PROBLEM.home)
+    processes.start(
+        "sim",
+        [
+            str(executable("iiwa_sim", "sim_node")),
+            "--ros-args",
+            "-p",
+            f"initial_positions:=[{home}]",
+            "-p",
+            f"problem:={PLANNER.settings.problem}",
+        ],
+    )
+    processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
+    processes.start(
+        "recorder",
+        [
+            str(executable("rcm_planner", "recorder_node")),
+            "--ros-args",
+            "-p",
+            f"output_dir:={bag}",
+        ],
+    )
+
+
+def _motions(client):
+    """Insertion from home, rrt_connect from the measured state, retraction and departure home."""
+    inserted = client.plan_insertion(
+        approach_distance=0.01, insertion_depth=0.03, seed=3, execute=True, timeout=120
+    )
+    assert inserted.success, inserted.message
+    end = np.array(inserted.trajectory.points[-1].positions)
+    goal = project_to_rcm(DATA, end + [0.06, -0.04, 0.05, 0.04, 0.0, -0.03, 0.0], PORT.point)
+    planned = client.plan(goal=goal.q, planner="rrt_connect", seed=2, execute=True, timeout=60)
+    assert planned.success, planned.message
+    retracted = client.plan_insertion(
+        retract=True, approach_distance=0.01, goal=PROBLEM.home, seed=3, execute=True, timeout=120
+    )
+    assert retracted.success, retracted.message
+    return [inserted, planned, retracted]
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    """The bag of the session and the three responses."""
+    directory = tmp_path_factory.mktemp("inspect_session")
+    processes, context = Processes(directory), Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f"inspect_{os.getpid()}_{time.monotonic_ns()}", context=context)
+    client = RcmPlannerClient(node=node)
+    try:
+        _start(processes, directory / "bag")
+        processes.wait_for_plan_service(client, timeout=60)
+
+        def recording() -> bool:
+            return all(
+                any(
+                    i.node_name == "recorder_node" for i in node.get_subscriptions_info_by_topic(t)
+                )
+                for t in ("/joint_states", "/iiwa/active_trajectory", "/rcm_planner/plan_info")
+            )
+
+        _wait(client._executor, recording, "the recorder", 30, processes)
+        responses = _motions(client)
+        stop = node.create_client(Trigger, "/recorder_node/stop")
+        _wait(client._executor, stop.service_is_ready, "the recorder's ~/stop", 20, processes)
+        future = stop.call_async(Trigger.Request())
+        _wait(client._executor, future.done, "the recorder's answer", 20, processes)
+        assert future.result().success, future.result().message
+        yield SimpleNamespace(bag=directory / "bag", responses=responses)
+    finally:
+        client.destroy()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        processes.stop_all()
+
+
+def _read(bag):
+    """Independently of rcm_planner.bag (rosbags): joint states (stamp [s], q) and the executed
+    trajectories (start stamp [s], point times [s], positions)."""
+    states, trajectories = [], []
+    with AnyReader([bag]) as reader:
+        wanted = [
+            c
+            for c in reader.connections
+            if c.topic.endswith(("joint_states", "active_trajectory"))
+        ]
+        for connection, _, raw in reader.messages(connections=wanted):
+            message = reader.deserialize(raw, connection.msgtype)
+            stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+            if connection.topic == "/joint_states":
+                index = [list(message.name).index(n) for n in JOINT_NAMES]
+                states.append((stamp, np.asarray(message.position)[index]))
+            else:
+                index = [list(message.joint_names).index(n) for n in JOINT_NAMES]
+                times = [
+                    p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
+                    for p in message.points
+                ]
+                positions = [np.asarray(p.positions)[index] for p in message.points]
+                trajectories.append((stamp, np.array(times), np.array(positions)))
+    return states, trajectories
+
+
+def _inserted_stretch(response) -> tuple[float, float]:
+    """[s from its start] with the needle through the port, by the service's own answer."""
+    last = response.trajectory.points[-1].time_from_start
+    duration = last.sec + 1e-9 * last.nanosec
+    names = list(getattr(response, "phase_names", []))
+    if "insertion" in names:
+        return response.port_crossing_time, duration
+    if "retraction" in names:
+        return 0.0, response.port_crossing_time
+    return 0.0, duration
+
+
+def _windows(bag):
+    """Per executed trajectory: (start [s], point times, positions, the joint states (stamp, q)
+    from its start until its end or the next one's start)."""
+    states, trajectories = _read(bag)
+    result = []
+    for k, (start, times, positions) in enumerate(trajectories):
+        end = start + times[-1]
+        if k + 1 < len(trajectories):
+            end = min(end, trajectories[k + 1][0])
+        during = [(stamp, q) for stamp, q in states if start <= stamp <= end]
+        result.append((start, times, positions, during))
+    return result
+
+
+def test_inspect_judges_the_rcm_only_while_the_needle_is_through_the_port(session, capsys):
+    windows = _windows(session.bag)
+    assert len(windows) == 3
+    inside, everywhere = [], []
+    for (start, _, _, during), response in zip(windows, session.responses):
+        low, high = _inserted_stretch(response)
+        for stamp, q in during:
+            everywhere.append(rcm_error(q))
+            if low <= stamp - start <= high:
+                inside.append(rcm_error(q))
+    # The approach and departure keep the needle outside, far from the port: judged against the
+    # RCM they would fail it.
+    assert max(everywhere) > 5 * PORT.tolerance
+    result = execution(BagReader(session.bag), Port(PORT.point, PORT.tolerance))
+    assert [t.plan.kind for t in result.trajectories] == ["insertion", "plan", "retraction"]
+    assert result.phases_known and result.rcm_samples == len(inside)
+    assert result.rcm_max == pytest.approx(max(inside), abs=1e-12)
+    assert result.rcm_max <= PORT.tolerance
+
+    assert rcm(["inspect", str(session.bag)]) == 0
+    out = capsys.readouterr().out
+    assert "scene:     seed_patient (planner_node's problem, from /rcm_planner/plan_info)" in out
+    assert f"RCM error while the needle is through the port ({len(inside)} joint states" in out
+    assert f"max {max(inside) * 1e3:.3f} mm" in out
+    for kind, response in zip(("insertion", "plan", "retraction"), session.responses):
+        low, high = _inserted_stretch(response)
+        stretch = "all along" if kind == "plan" else f"{low:.2f}-{high:.2f} s"
+        assert any(
+            kind in line and f"through the port {stretch}" in line for line in out.splitlines()
+        )
+
+
+def test_inspect_tracks_against_the_trajectory_as_the_simulator_executed_it(session):
+    result = execution(BagReader(session.bag), Port(PORT.point, PORT.tolerance))
+    # The demo's measure of the same motions: each joint state's distance from the planned path,
+    # whenever it got there.
+    demo = max(
+        contour_error(np.array([q for _, q in during]), positions)
+        for _, _, positions, during in _windows(session.bag)
+    )
+    assert demo < DEMO_TRACKING
+    assert all(t.tracking_max is not None for t in result.trajectories)
+    # Timed against each trajectory's recorded start stamp, interpolated at each joint state's
+    # stamp: wall-clock stamps taken when a thread got round to it were 5-10 ms off (18 mrad).
+    assert result.tracking_max <= 2 * DEMO_TRACKING, result.tracking_max
+
+
+def test_rrt_connect_from_a_measured_start_adds_little_to_its_ends(session):
+    planned = session.responses[1]
+    points = [p.positions for p in planned.trajectory.points]
+    ends = max(rcm_error(points[0]), rcm_error(points[-1]))
+    assert rcm_error(points[0]) <= MEASURED_START
+    assert planned.metrics.max_rcm_error <= ends + RRT_CONNECT_EXCESS, (
+        planned.metrics.max_rcm_error,
+        ends,
+    )
+
+
+def test_the_bag_holds_the_status_and_each_plan(session):
+    with AnyReader([session.bag]) as reader:
+        by_topic = {c.topic: c for c in reader.connections}
+        statuses = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=[by_topic["/iiwa/trajectory_status"]])
+        ]
+        infos = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=[by_topic["/rcm_planner/plan_info"]])
+        ]
+    assert [s.goal_id for s in statuses if s.state == 2] == [1, 2, 3]  # SUCCEEDED
+    assert infos[0].problem == PLANNER.settings.problem and infos[0].trajectory_points == 0
+    plans = infos[1:]
+    assert [p.service for p in plans] == ["plan_insertion", "plan", "plan_insertion"]
+    for plan, response in zip(plans, session.responses):
+        assert plan.trajectory_points == len(response.trajectory.points)
+        assert list(plan.phase_names) == list(getattr(response, "phase_names", ["rcm_motion"]))
+        assert plan.rcm.tolerance == PORT.tolerance
+
+
+def _plan_info(points: int, duration: float, crossing: float) -> PlanInfo:
+    info = PlanInfo(problem="seed_strict", service="plan_insertion", trajectory_points=points)
+    info.duration, info.port_crossing_time = duration, crossing
+    info.phase_names, info.phase_starts = ["approach", "insertion"], [0.0, 0.5]
+    point = PORT.point
+    info.rcm = RcmConstraint(tolerance=0.004)
+    info.rcm.point.x, info.rcm.point.y, info.rcm.point.z = (float(v) for v in point)
+    return info
+
+
+def test_phases_from_a_bag_written_by_hand(tmp_path, capsys):
+    """A trajectory of 5 points over 2 s started at 0.5 s whose plan crosses the port at 1.2 s:
+    only the joint states from 1.7 s on are judged, against the plan's own tolerance."""
+    t0 = 1_700_000_000_000_000_000
+    writer = BagWriter(tmp_path / "run")
+    for name, msgtype in (
+        ("/joint_states", "sensor_msgs/msg/JointState"),
+        ("/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"),
+        ("/rcm_planner/plan_info", "rcm_msgs/msg/PlanInfo"),
+    ):
+        writer.add_topic(topic(name, msgtype))
+    writer.write("/rcm_planner/plan_info", serialize_message(_plan_info(5, 2.0, 1.2)), t0)
+    writer.write("/rcm_planner/plan_info", serialize_message(_plan_info(6, 2.0, 0.1)), t0 + 1)
+    q = PROBLEM.start
+    reference = JointTrajectory(
+        joint_names=list(JOINT_NAMES),
+        points=[
+            JointTrajectoryPoint(
+                positions=list(q), time_from_start=Duration(nanosec=500_000_000 * i)
+            )
+            for i in range(5)
+        ],
+    )
+    reference.header.stamp = stamp_of(t0 + 500_000_000)
+    writer.write("/iiwa/active_trajectory", serialize_message(reference), t0 + 510_000_000)
+    judged = []
+    for i in range(300):  # 100 Hz, never on a point; a further 0.1 mrad on joint 2 each step
+        since = 5_000_000 + 10_000_000 * i  # ns
+        state = JointState(name=list(JOINT_NAMES), position=list(q + [0, 1e-4 * i, 0, 0, 0, 0, 0]))
+        state.header.stamp = stamp_of(t0 + since)
+        writer.write("/joint_states", serialize_message(state), t0 + since + 2_000_000)
+        if 1_700_000_000 <= since <= 2_500_000_000:
+            judged.append(rcm_error(state.position))
+    writer.close()
+    result = execution(BagReader(tmp_path / "run"), Port(PORT.point, PORT.tolerance))
+    (executed,) = result.trajectories
+    assert executed.plan.points == 5 and executed.plan.port_crossing_time == 1.2
+    assert result.rcm_samples == len(judged) and result.rcm_max == pytest.approx(max(judged))
+    assert result.tolerances == [0.004]
+    assert result.tracking_max == pytest.approx(1e-4 * 249)  # at 2.495 s, the last one in it
+    assert rcm(["inspect", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr().out
+    assert "scene:     seed_strict (planner_node's problem" in out
+    assert (
+        "insertion" in out and "through the port 1.20-2.00 s" in out and "tolerance 4.00 mm" in out
+    )
