@@ -31,7 +31,7 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rcm", description="RCM-constrained planning for the KUKA iiwa"
     )
@@ -45,7 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     add_bag_commands(commands)
     for subparser in commands.choices.values():
         subparser.formatter_class = formatter
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
     except (ValueError, FileNotFoundError) as error:

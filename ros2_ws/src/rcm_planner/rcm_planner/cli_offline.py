@@ -21,12 +21,13 @@ def _print_report(title: str, report) -> None:
 
 
 def self_test() -> int:
-    """Load the robot and every problem, cross-check the kinematics, run every check."""
+    """Load the robot and every problem (the default first), cross-check the kinematics, run
+    every check."""
     import mujoco
 
     from iiwa_needle_description import mjcf
 
-    from .core import RobotModel, ValidityChecker, load_problem, project_to_rcm, tool_geometry
+    from .core import RobotModel
 
     robot = RobotModel()
     print(f"robot: {robot.urdf_path} ({robot.nq} joints, needle {robot.tool_length:.3f} m)")
@@ -42,35 +43,51 @@ def self_test() -> int:
         f"{worst:.2e} m"
     )
     failed = worst > 1e-6
-    for name in available_problems():
-        problem = load_problem(name)
-        checker = ValidityChecker(robot, problem.constraint, problem.checks, problem.obstacles)
-        print(
-            f"\nproblem {name}: RCM point {problem.constraint.point.tolist()} m, "
-            f"tolerance {problem.constraint.tolerance * 1e3:.1f} mm, edges "
-            f"{problem.checks.edges}"
-        )
-        for label, q in (("start", problem.start), ("goal", problem.goal)):
-            report = checker.check(q)
-            _print_report(f" {label}", report)
-            failed |= not report.ok
-        if problem.start_raw is not None and not np.allclose(problem.start_raw, problem.start):
-            for label, raw in (("start", problem.start_raw), ("goal", problem.goal_raw)):
-                distance = tool_geometry(*data.tool(raw), problem.constraint.point).rcm_distance
-                projected = project_to_rcm(data, raw, problem.constraint.point)
-                print(
-                    f" raw seed {label}: {distance * 1e3:.2f} mm off the RCM; projected in "
-                    f"{projected.iterations} Gauss-Newton steps to {projected.residual:.1e} m"
-                )
-        edge = checker.check_edge(problem.start, problem.goal)
-        verdict = (
-            "valid" if edge.ok else f"invalid: {edge.reason} at {edge.fraction:.0%} of the way"
-        )
-        if edge.failure is not None and not edge.failure.ok:
-            verdict += f" ({edge.failure.message()})"
-        print(f" straight joint-space line start -> goal ({edge.samples} samples): {verdict}")
+    default = default_problem()
+    for name in [default, *(name for name in available_problems() if name != default)]:
+        failed |= not _test_problem(robot, name, name == default)
     print("\nself-test " + ("FAILED" if failed else "passed"))
     return 1 if failed else 0
+
+
+def _test_problem(robot, name: str, default: bool) -> bool:
+    """Print every check of the problem's poses and its straight start -> goal line; True if
+    the poses pass."""
+    from dataclasses import replace
+
+    from .core import ValidityChecker, load_problem, project_to_rcm, tool_geometry
+
+    problem, data = load_problem(name), robot.create_data()
+    checker = ValidityChecker(robot, problem.constraint, problem.checks, problem.obstacles)
+    print(
+        f"\nproblem {name}{' (the planner node default)' * default}: RCM point "
+        f"{problem.constraint.point.tolist()} m, tolerance "
+        f"{problem.constraint.tolerance * 1e3:.1f} mm, edges {problem.checks.edges}"
+    )
+    poses = [("start", problem.start, checker), ("goal", problem.goal, checker)]
+    if problem.home is not None:  # where the robot waits with the needle outside the body
+        outside = replace(problem.checks, needle="outside")
+        checks = ValidityChecker(robot, problem.constraint, outside, problem.obstacles)
+        poses.append(("home (needle outside)", problem.home, checks))
+    passed = True
+    for label, q, pose_checker in poses:
+        report = pose_checker.check(q)
+        _print_report(f" {label}", report)
+        passed &= report.ok
+    if problem.start_raw is not None and not np.allclose(problem.start_raw, problem.start):
+        for label, raw in (("start", problem.start_raw), ("goal", problem.goal_raw)):
+            distance = tool_geometry(*data.tool(raw), problem.constraint.point).rcm_distance
+            projected = project_to_rcm(data, raw, problem.constraint.point)
+            print(
+                f" raw seed {label}: {distance * 1e3:.2f} mm off the RCM; projected in "
+                f"{projected.iterations} Gauss-Newton steps to {projected.residual:.1e} m"
+            )
+    edge = checker.check_edge(problem.start, problem.goal)
+    verdict = "valid" if edge.ok else f"invalid: {edge.reason} at {edge.fraction:.0%} of the way"
+    if edge.failure is not None and not edge.failure.ok:
+        verdict += f" ({edge.failure.message()})"
+    print(f" straight joint-space line start -> goal ({edge.samples} samples): {verdict}")
+    return passed
 
 
 def check_configuration(args) -> int:
@@ -103,10 +120,12 @@ def check_configuration(args) -> int:
 
 
 def add_commands(commands, formatter) -> None:
+    what = (
+        f"kinematics cross-check and every check on every problem ({default_problem()}, the "
+        "planner node's default, first)"
+    )
     commands.add_parser(
-        "selftest",
-        help="kinematics cross-check and every check on every problem",
-        formatter_class=formatter,
+        "selftest", help=what, description=what, formatter_class=formatter
     ).set_defaults(handler=lambda args: self_test())
     check = commands.add_parser(
         "check", help="run every check on one configuration", formatter_class=formatter

@@ -3,15 +3,12 @@
 
 from __future__ import annotations
 
-import math
+import signal
 import sys
 
 import numpy as np
 
 from .core import PLANNER_NAMES
-
-# rad: no joint of the iiwa turns further; a goal beyond it was most likely typed in degrees
-LARGEST_JOINT_ANGLE = math.radians(175.0)
 
 
 class AngleError(ValueError):
@@ -42,50 +39,81 @@ def _print_plan(response) -> None:
 
 def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
     """Run send(client) against the running planner_node; show (print) and map the outcome to an
-    exit code."""
-    import rclpy
+    exit code. SIGINT (Ctrl-C) and SIGTERM stop it at once, also as a background job (which
+    inherits SIGINT ignored): exit 128 + the signal's number, no traceback."""
+    stopped = []
 
-    from .client import RcmPlannerClient
+    def stop(signum, _frame) -> None:
+        stopped.append(signum)
+        raise KeyboardInterrupt
 
-    rclpy.init()
-    client = RcmPlannerClient(f"rcm_{command}_cli")
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, stop)
+    # At once, before the ROS imports and discovery (a wait for nothing took 11 s in silence).
+    print(
+        f"rcm {command}: waiting for the planner (up to {wait:g} s; Ctrl-C to stop)",
+        file=sys.stderr,
+        flush=True,
+    )
     try:
-        if not client.wait_for_server(0.5):
-            print(
-                f"rcm {command}: waiting up to {wait:g} s for the planner (Ctrl-C to stop)",
-                file=sys.stderr,
-                flush=True,
-            )
-        if not client.wait_for_server(wait):
-            print(
-                f"rcm {command}: error: the planner's services are not available after "
-                f"{wait:g} s "
-                "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)",
-                file=sys.stderr,
-            )
-            return 3
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from .client import RcmPlannerClient
+
+        # rclpy's handler would shut the context down under the waiting client: a traceback
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        client = RcmPlannerClient(f"rcm_{command}_cli")
+        try:
+            return _served(command, client, wait, send, show)
+        finally:
+            client.destroy()
+            rclpy.try_shutdown()
+    except KeyboardInterrupt:
+        print(f"rcm {command}: stopped", file=sys.stderr)
+        return 128 + (stopped[0] if stopped else signal.SIGINT)
+
+
+def _served(command: str, client, wait: float, send, show) -> int:
+    if not client.wait_for_server(wait):
+        print(
+            f"rcm {command}: error: the planner's services are not available after {wait:g} s "
+            "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)",
+            file=sys.stderr,
+        )
+        return 3
+    try:
         response = send(client)
-        show(response)
-        return 0 if response.success else 1
     except TimeoutError as error:
         print(f"rcm {command}: error: {error}", file=sys.stderr)
         return 3
-    finally:
-        client.destroy()
-        rclpy.shutdown()
+    show(response)
+    return 0 if response.success else 1
 
 
 def _angles(rad, deg, option: str):
-    """Joint angles [rad] from --OPTION (rad) or --OPTION-deg; radians that cannot be joint angles
-    were most likely typed in degrees: say so."""
-    if rad is not None:
-        if max(abs(v) for v in rad) > LARGEST_JOINT_ANGLE:
-            raise AngleError(
-                f"--{option} takes radians; {max(rad, key=abs):g} is beyond every joint's range "
-                f"(|q| <= {LARGEST_JOINT_ANGLE:.3f} rad): for degrees use --{option}-deg"
+    """Joint angles [rad] from --OPTION (rad) or --OPTION-deg. Radians beyond a joint's limits
+    were most likely typed in degrees: say so, and give the --OPTION-deg to use when they fit as
+    degrees."""
+    if rad is None:
+        return np.radians(deg).tolist() if deg else None
+    from .core import JOINT_NAMES, RobotModel
+
+    robot, q = RobotModel(), np.array(rad)
+    beyond = np.flatnonzero((q < robot.lower) | (q > robot.upper))
+    if beyond.size:
+        j = beyond[0]
+        message = (
+            f"--{option} takes radians: {JOINT_NAMES[j]} = {q[j]:g} rad is beyond its limits "
+            f"[{robot.lower[j]:.3f}, {robot.upper[j]:.3f}] rad"
+        )
+        degrees = np.radians(q)
+        if np.all((degrees >= robot.lower) & (degrees <= robot.upper)):
+            message += (
+                f"; these look like degrees: --{option}-deg {' '.join(f'{v:g}' for v in rad)}"
             )
-        return rad
-    return np.radians(deg).tolist() if deg else None
+        raise AngleError(message)
+    return rad
 
 
 def plan_command(args) -> int:
