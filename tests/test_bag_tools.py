@@ -442,19 +442,14 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
         if moving:
             executed.append(q)
     writer.close()
-    data = RobotModel().create_data()
-    rcm_errors = [
-        tool_geometry(*data.tool(q), problem.constraint.point).rcm_distance for q in executed
-    ]
-    result = execution(BagReader(tmp_path / "run"), Port(problem.constraint.point, 0.01))
+    data, port = RobotModel().create_data(), problem.constraint.point
+    rcm_errors = [tool_geometry(*data.tool(q), port).rcm_distance for q in executed]
+    result = execution(BagReader(tmp_path / "run"), Port(port, 0.01))
+    # No /rcm_planner/plan_info: phases unknown, every joint state while executing is judged.
     assert (len(result.trajectories), result.samples) == (1, len(executed))
-    assert not result.phases_known  # no /rcm_planner/plan_info: every executing state is judged
-    assert result.rcm_max == pytest.approx(max(rcm_errors)) and result.rcm_mean == pytest.approx(
-        np.mean(rcm_errors)
-    )
-    assert result.tracking_max == pytest.approx(0.02) and result.tracking_mean == pytest.approx(
-        0.02 / 7
-    )
+    assert not result.phases_known and result.rcm_max == pytest.approx(max(rcm_errors))
+    assert (result.rcm_mean, result.tracking_max) == pytest.approx((np.mean(rcm_errors), 0.02))
+    assert result.tracking_mean == pytest.approx(0.02 / 7)
     assert result.worst_joint == "iiwa_joint_4"
     assert rcm(["inspect", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
