@@ -45,17 +45,19 @@ def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
 
     def stop(signum, _frame) -> None:
         stopped.append(signum)
+        for later in (signal.SIGINT, signal.SIGTERM):  # a second one must not cut the clean-up
+            signal.signal(later, signal.SIG_IGN)
         raise KeyboardInterrupt
 
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, stop)
-    # At once, before the ROS imports and discovery (a wait for nothing took 11 s in silence).
-    print(
-        f"rcm {command}: waiting for the planner (up to {wait:g} s; Ctrl-C to stop)",
-        file=sys.stderr,
-        flush=True,
-    )
     try:
+        # At once, before the ROS imports and discovery (a wait for nothing took 11 s in silence).
+        print(
+            f"rcm {command}: waiting for the planner (up to {wait:g} s; Ctrl-C to stop)",
+            file=sys.stderr,
+            flush=True,
+        )
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 

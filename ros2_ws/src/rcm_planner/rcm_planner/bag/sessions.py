@@ -61,7 +61,8 @@ class Executed:
     """A trajectory as the simulator executed it, and the joint states measured meanwhile."""
 
     received: int  # log time [ns]
-    times: np.ndarray  # s: its start stamp plus each point's time_from_start, since the origin
+    start: float  # s since the origin: its stamp, when the simulator started it
+    times: np.ndarray  # s since the origin: the start plus each point's time_from_start
     positions: np.ndarray  # (points, joints) rad
     plan: Plan | None = None
     window: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
@@ -70,7 +71,7 @@ class Executed:
 
     @property
     def duration(self) -> float:
-        return float(self.times[-1] - self.times[0])
+        return float(self.times[-1] - self.start)
 
 
 def has(reader: BagReader, topic: str, msgtype: str) -> bool:
@@ -154,7 +155,7 @@ def executed(reader: BagReader, joint_names, origin: int) -> list[Executed]:
         ]
         positions = [_ordered(message.joint_names, p.positions, joint_names) for p in points]
         if positions and all(q is not None for q in positions):
-            result.append(Executed(received, np.array(times), np.array(positions)))
+            result.append(Executed(received, started, np.array(times), np.array(positions)))
     _match(result, plans(reader))
     return result
 
@@ -204,7 +205,7 @@ def inserted(trajectory: Executed, times: np.ndarray) -> np.ndarray:
     stretch = trajectory.plan.through_port() if trajectory.plan is not None else None
     if stretch is None:
         return np.zeros(len(times), dtype=bool)
-    since = times - trajectory.times[0]
+    since = times - trajectory.start
     return trajectory.window & (since >= stretch[0]) & (since <= stretch[1])
 
 
