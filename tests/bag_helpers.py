@@ -76,6 +76,12 @@ def topic(name: str, msgtype: str, qos=VOLATILE) -> Topic:
     return Topic(name, msgtype, message_definition(msgtype), type_hash(msgtype), [qos])
 
 
+def stamp_of(nanoseconds: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
 def rcm(argv: list[str]) -> int:
     """The bag subcommands under a local `rcm` parser, as cli.py wires them."""
     parser = argparse.ArgumentParser(prog="rcm")

@@ -3,16 +3,10 @@ errors of `rcm inspect`, `rcm replay` and `rcm bag` for bad input."""
 
 import numpy as np
 import pytest
-from bag_helpers import T0, rcm, topic, write_sample
+from bag_helpers import T0, rcm, stamp_of, topic, write_sample
 from rclpy.serialization import serialize_message
 
 from rcm_planner.bag import BagReader, BagWriter
-
-
-def stamp_of(nanoseconds: int):
-    from builtin_interfaces.msg import Time
-
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
@@ -21,6 +15,7 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from rcm_planner.bag.inspection import execution
+    from rcm_planner.bag.sessions import Port
     from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
 
     problem = load_problem("seed_strict")
@@ -57,24 +52,22 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
         if moving:
             executed.append(q)
     writer.close()
-    data = RobotModel().create_data()
-    rcm_errors = [
-        tool_geometry(*data.tool(q), problem.constraint.point).rcm_distance for q in executed
-    ]
-    result = execution(BagReader(tmp_path / "run"), problem.constraint.point)
-    assert (result.trajectories, result.samples) == (1, len(executed))
-    assert result.rcm_max == pytest.approx(max(rcm_errors)) and result.rcm_mean == pytest.approx(
-        np.mean(rcm_errors)
-    )
-    assert result.tracking_max == pytest.approx(0.02) and result.tracking_mean == pytest.approx(
-        0.02 / 7
-    )
+    data, port = RobotModel().create_data(), problem.constraint.point
+    rcm_errors = [tool_geometry(*data.tool(q), port).rcm_distance for q in executed]
+    result = execution(BagReader(tmp_path / "run"), Port(port, 0.01))
+    # No /rcm_planner/plan_info: phases unknown, every joint state while executing is judged.
+    assert (len(result.trajectories), result.samples) == (1, len(executed))
+    assert not result.phases_known and result.rcm_max == pytest.approx(max(rcm_errors))
+    assert (result.rcm_mean, result.tracking_max) == pytest.approx((np.mean(rcm_errors), 0.02))
+    assert result.tracking_mean == pytest.approx(0.02 / 7)
     assert result.worst_joint == "iiwa_joint_4"
     assert rcm(["inspect", str(tmp_path / "run")]) == 0
     out = capsys.readouterr().out
     assert "/joint_states" in out and "sensor_msgs/msg/JointState" in out and "300" in out
     assert "duration:  2.990 s" in out and f"max {max(rcm_errors) * 1e3:.3f} mm" in out
-    assert "joint tracking: max 0.0200 rad (iiwa_joint_4)" in out
+    assert "joint tracking (against each trajectory as the simulator executed it" in out
+    assert "max 20.000 mrad (iiwa_joint_4)" in out and "phases unknown" in out
+    assert "scene:     seed_patient (the planner's default; the bag names none" in out
 
 
 def test_cli_gives_clear_errors_for_bad_input(tmp_path, capsys):

@@ -11,6 +11,7 @@ Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, 
           /rcm_planner/rcm_constraint rcm_msgs/RcmConstraint (transient local: the active
                                      constraint, the port of the last plan; bags take their port
                                      frame from it)
+          /rcm_planner/plan_info     rcm_msgs/PlanInfo (transient local; plan_info.py)
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
           /rcm_planner/rcm_tolerance std_msgs/Float64 (m, the active tolerance, with each error:
                                      what plots draw the error against)
@@ -47,7 +48,7 @@ from rcm_node_tools import (
     spin_until,
     stop_on_signals,
 )
-from rcm_node_tools.qos import SERVICES
+from rcm_node_tools.qos import LATCHED, SERVICES
 
 from .conversions import (
     constraint_from_msg,
@@ -64,6 +65,7 @@ from .core import (
 from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .node_support import declare_settings, without_node_name
+from .plan_info import PlanInfoPublisher
 from .plan_publisher import PlanPublisher
 from .port_map_service import PortMapServer
 
@@ -93,6 +95,7 @@ class PlannerNode(Node):
         self.plans = PlanPublisher(
             self, self.robot, self.planner.problem.obstacles, lambda: self.port_map.markers
         )
+        self._plan_info = PlanInfoPublisher(self, LATCHED, self.planner)
         self._executor = TrajectoryExecutor(self, poll_future)
         self.state_listener = self._joint_state_listener(state_listener_args)
         refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
@@ -304,6 +307,7 @@ class PlannerNode(Node):
         constraint = self.planner.request_constraint(constraint)
         with self._state_lock:  # the live RCM error is to the last plan's port
             self._active_constraint = constraint
+        self._plan_info.publish(response, constraint)
         self.plans.plan(result.trajectory, trajectory, constraint)
         if request.execute:
             outcome = self._executor.execute(
