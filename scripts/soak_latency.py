@@ -9,6 +9,7 @@ import statistics
 import time
 
 import numpy as np
+from rcl_interfaces.srv import ListParameters
 from soak_checks import REQUEST_TIMEOUT, ClientContext, run_clients
 
 from rcm_msgs.srv import PlanPath
@@ -41,6 +42,25 @@ def timed_calls(client: RcmPlannerClient, requests) -> dict:
     return {"latencies": latencies, "planning_times": planning_times, "failures": failures}
 
 
+def empty_round_trips(client: RcmPlannerClient, count: int) -> list[float]:
+    """The floor under every answer: round trips [s] of an empty request to the same node's
+    executor (its list_parameters service: no planning, a few bytes each way)."""
+    node = client.node
+    parameters = node.create_client(ListParameters, "/planner_node/list_parameters")
+    try:
+        if not parameters.wait_for_service(timeout_sec=10.0):
+            return []
+        times = []
+        for _ in range(count):
+            started = time.perf_counter()
+            future = parameters.call_async(ListParameters.Request(depth=1, prefixes=["problem"]))
+            client.spin_until(future, REQUEST_TIMEOUT)
+            times.append(time.perf_counter() - started)
+        return times
+    finally:
+        node.destroy_client(parameters)
+
+
 def offline_planning_times(requests) -> list[float]:
     """The same requests planned in this process (the node's default settings)."""
     planner = RcmPlanner()
@@ -64,6 +84,7 @@ def measure_latency(client, contexts: list[ClientContext], pairs, count: int) ->
     requests = latency_requests(pairs, count)
     timed_calls(client, requests)  # warm-up: the first requests of a client pay for discovery
     single = timed_calls(client, requests)
+    empty = empty_round_trips(client, count)
     results, _ = run_clients(contexts, lambda k, each: timed_calls(each, requests))
     failures = single["failures"] + [f for r in results for f in r["failures"]]
     ms = 1e3
@@ -73,6 +94,7 @@ def measure_latency(client, contexts: list[ClientContext], pairs, count: int) ->
         "latency_ms": ms * statistics.median(single["latencies"]),
         "planning_time_ms": ms * statistics.median(single["planning_times"]),
         "offline_planning_time_ms": ms * statistics.median(offline_planning_times(requests)),
+        "empty_round_trip_ms": ms * statistics.median(empty) if empty else float("nan"),
         "concurrent_latency_ms": [
             ms * statistics.median(r["latencies"]) for r in results if "latencies" in r
         ],
@@ -87,7 +109,8 @@ def latency_summary(latency: dict) -> str:
     worst = max(concurrent, default=float("nan"))
     return (
         f"1 client: median {single:.2f} ms for planning_time {planning:.2f} ms "
-        f"({single - planning:+.2f} ms; offline {offline:.2f} ms, "
+        f"({single - planning:+.2f} ms; an empty request to the node "
+        f"{latency['empty_round_trip_ms']:.2f} ms; offline planning {offline:.2f} ms, "
         f"{100 * (planning / offline - 1):+.0f} %); {len(concurrent)} at once: medians "
         + ", ".join(f"{value:.2f}" for value in concurrent)
         + f" ms (worst {worst / single:.1f}x one client)"

@@ -1,14 +1,16 @@
 """A controller that accepts every /iiwa/execute_trajectory goal and never ends it (no result, no
-feedback): what a hung controller looks like to the planner.
+feedback): what a hung controller looks like to the planner. It reports a cancel request and ends
+the goal then.
 
-    python fake_controller.py
+    python fake_controller.py [ACCEPT_AFTER]   # s before it accepts a goal (default 0)
 """
 
 import signal
+import sys
 import threading
 
 import rclpy
-from rclpy.action import ActionServer, GoalResponse
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -23,11 +25,21 @@ def main() -> None:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("hung_controller")
 
+    accept_after = float(sys.argv[1]) if len(sys.argv) > 1 else 0.0
+
+    def accept(_) -> GoalResponse:
+        stop.wait(accept_after)
+        return GoalResponse.ACCEPT
+
     def hang(goal_handle):
         print(
             f"accepted a goal of {len(goal_handle.request.trajectory.points)} points", flush=True
         )
-        stop.wait()
+        while not stop.wait(0.05):
+            if goal_handle.is_cancel_requested:
+                print("cancel requested", flush=True)
+                goal_handle.canceled()
+                return ExecuteTrajectory.Result()
         goal_handle.abort()
         return ExecuteTrajectory.Result()
 
@@ -36,7 +48,8 @@ def main() -> None:
         ExecuteTrajectory,
         "/iiwa/execute_trajectory",
         execute_callback=hang,
-        goal_callback=lambda _: GoalResponse.ACCEPT,
+        goal_callback=accept,
+        cancel_callback=lambda _: CancelResponse.ACCEPT,
         callback_group=ReentrantCallbackGroup(),
     )
     executor = MultiThreadedExecutor(num_threads=2)

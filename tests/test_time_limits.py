@@ -17,7 +17,7 @@ from rcm_msgs.srv import PlanInsertion, PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
-from rcm_planner.execution import RESULT_MARGIN
+from rcm_planner.execution import ANSWER_WAIT, RESULT_MARGIN
 
 STRICT = load_problem("seed_strict")
 PATIENT = load_problem("seed_patient")  # the node's scene
@@ -123,12 +123,25 @@ def spin(client, condition, timeout: float, what: str) -> None:
         client._executor.spin_once(timeout_sec=0.05)
 
 
-def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(planner, processes):
-    controller = processes.start("controller", [sys.executable, str(FAKE_CONTROLLER)])
+def start_controller(processes, *arguments):
+    controller = processes.start("controller", [sys.executable, str(FAKE_CONTROLLER), *arguments])
     deadline = time.monotonic() + 30
     while "serving" not in processes.log(controller):
         assert controller.poll() is None and time.monotonic() < deadline, processes.log(controller)
         time.sleep(0.1)
+    return controller
+
+
+def wait_for_cancel(processes, controller, within: float) -> None:
+    """The goal the planner gave up on is canceled: the robot does not go on moving."""
+    deadline = time.monotonic() + within
+    while "cancel requested" not in processes.log(controller):
+        assert time.monotonic() < deadline, processes.log(controller)
+        time.sleep(0.1)
+
+
+def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(planner, processes):
+    controller = start_controller(processes)
     sent = time.monotonic()
     response = planner.plan(
         start=STRICT.start,
@@ -142,6 +155,20 @@ def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(plan
     duration = response.trajectory.points[-1].time_from_start
     expected = duration.sec + 1e-9 * duration.nanosec + RESULT_MARGIN
     assert response.error_code == PlanPath.Response.EXECUTION_FAILED, response.message
-    assert f"no result from the simulator within {expected:.0f} s" in response.message
+    assert f"no result from the simulator within {expected:.0f} s (goal canceled)" in (
+        response.message
+    )
     assert "accepted a goal" in processes.log(controller)
     assert waited >= expected  # it waited the whole duration and margin, not less
+    wait_for_cancel(processes, controller, 10)
+
+
+def test_a_goal_accepted_after_the_wait_is_canceled(planner, processes):
+    controller = start_controller(processes, str(ANSWER_WAIT + 1.0))
+    response = planner.plan(
+        start=STRICT.start, goal=STRICT.goal, planner="rrt_connect", seed=1, execute=True
+    )
+    assert response.error_code == PlanPath.Response.EXECUTION_FAILED, response.message
+    assert f"did not answer the goal within {ANSWER_WAIT:g} s (canceled if it" in response.message
+    wait_for_cancel(processes, controller, 10)
+    assert "accepted a goal" in processes.log(controller)

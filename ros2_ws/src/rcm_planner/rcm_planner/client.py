@@ -86,10 +86,12 @@ class RcmPlannerClient:
         )
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
-        self._trajectories = TrajectoryExecutor(self.node, self._spin_until)
+        self._trajectories = TrajectoryExecutor(self.node, self.spin_until)
         self._execution: Execution | None = None
 
-    def _spin_until(self, future, timeout: float) -> bool:
+    def spin_until(self, future, timeout: float) -> bool:
+        """Spins this client's node until `future` (e.g. of your own client on `node`) is done
+        or `timeout` [s] passed; whether it is done."""
         self._executor.spin_until_future_complete(future, timeout_sec=timeout)
         return future.done()
 

@@ -22,7 +22,8 @@ from rcm_msgs.action import ExecuteTrajectory
 
 ACTION = "/iiwa/execute_trajectory"
 SERVER_WAIT = 5.0  # s for the action server (right after a bring-up, discovery takes seconds)
-ANSWER_WAIT = 5.0  # s for the controller to accept or reject a goal
+# s for the controller to accept or reject a goal (a busy simulator took over 5 s for 1762 points)
+ANSWER_WAIT = 10.0
 RESULT_MARGIN = 10.0  # s beyond the trajectory's duration to wait for its result
 POLL = 0.1  # s between looks at the watchdog while waiting for a result
 
@@ -106,9 +107,12 @@ class TrajectoryExecutor:
         execution = Execution(duration_of(trajectory))
         future = self._client.send_goal_async(goal, feedback_callback=execution.on_feedback)
         if not self._wait(future, ANSWER_WAIT):
+            # Never a robot that moves after its execution was reported failed.
+            future.add_done_callback(_cancel_if_accepted)
             return ExecutionOutcome(
                 ExecutionCode.NO_ANSWER,
-                f"{ACTION} did not answer the goal within {ANSWER_WAIT:g} s",
+                f"{ACTION} did not answer the goal within {ANSWER_WAIT:g} s (canceled if it "
+                "accepts it later)",
             )
         execution.handle = future.result()
         if not execution.handle.accepted:
@@ -130,8 +134,10 @@ class TrajectoryExecutor:
             if reason := watchdog():
                 return ExecutionOutcome(ExecutionCode.SIMULATOR_STOPPED, reason)
             if time.monotonic() > deadline:
+                execution.handle.cancel_goal_async()  # the goal may still run: stop it
                 return ExecutionOutcome(
-                    ExecutionCode.NO_ANSWER, f"no result from the simulator within {timeout:.0f} s"
+                    ExecutionCode.NO_ANSWER,
+                    f"no result from the simulator within {timeout:.0f} s (goal canceled)",
                 )
         result = future.result().result
         known = result.error_code in ExecutionCode._value2member_map_
@@ -155,6 +161,12 @@ class TrajectoryExecutor:
         accepted the request. The goal's result then says CANCELED and where it stopped."""
         future = execution.handle.cancel_goal_async()
         return self._wait(future, timeout) and len(future.result().goals_canceling) > 0
+
+
+def _cancel_if_accepted(future) -> None:
+    """For a goal whose answer came too late."""
+    if future.exception() is None and future.result().accepted:
+        future.result().cancel_goal_async()
 
 
 def poll_future(future, timeout: float) -> bool:
