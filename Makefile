@@ -22,7 +22,7 @@ lint: setup
 	  && exit $$failed
 
 test: lint
-	$(ENV) && python -m pytest tests -q -ra
+	$(ENV) && python -m pytest tests -q -ra --durations=15
 
 bench: setup
 	$(ENV) && rcm bench

@@ -149,8 +149,13 @@ def test_a_newer_topic_trajectory_preempts_an_action_goal(world):
         points=[JointTrajectoryPoint(positions=list(world.states[-1].position))],
     )
     hold.points[0].time_from_start.nanosec = 100_000_000
+    # Again every 0.2 s while the goal runs: a volatile message sent the moment this side saw the
+    # subscription can reach the simulator before it matched this publisher, and be lost.
+    resend = world.node.create_timer(0.2, lambda: publisher.publish(hold))
     publisher.publish(hold)
     outcome = world.client.execution_result()
+    world.node.destroy_timer(resend)
+    world.node.destroy_publisher(publisher)  # the session's node: later tests' graphs
     assert outcome.code == ExecutionCode.PREEMPTED, outcome.message
 
 

@@ -53,7 +53,12 @@ def test_a_node_stops_cleanly_on_signals(processes, tmp_path, name, signals):
 
 def test_renamed_planner_node_keeps_a_unique_name_for_each_node(processes, ros_node):
     """`ros2 launch` passes name= as `-r __node:=NAME`: the planner's joint-state companion must
-    not take the same name (rclpy: "Publisher already registered for node name")."""
+    not take the same name (rclpy: "Publisher already registered for node name"), nor the helper
+    that asks a planner left on the graph whether it is alive (a SIGKILLed one stays there)."""
+    killed = processes.start("killed", [str(executable("rcm_planner", "planner_node"))])
+    wait_for_line(processes, killed, "ready")
+    os.killpg(killed.pid, signal.SIGKILL)
+    killed.wait(5)
     process = processes.start(
         "planner",
         [

@@ -212,10 +212,13 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     validate_mcap(bag / "killed_0.mcap")
     with AnyReader([bag]) as reader:
         # The stream's joint states, and the /tf and /tf_static the recorder writes with them
-        # where tf2_msgs is not installed.
+        # where tf2_msgs is not installed; nothing else (a publisher left on the graph by another
+        # test of this domain may give the bag a topic, but no message).
         topics = {c.topic: c for c in reader.connections}
         written = [] if TF2_INSTALLED else ["/tf", "/tf_static"]
-        assert sorted(topics) == ["/joint_states", *written]
+        assert {"/joint_states", *written} <= set(topics), sorted(topics)
+        others = {t: c.msgcount for t, c in topics.items() if t not in ("/joint_states", *written)}
+        assert not any(others.values()), others
         connection = topics["/joint_states"]
         counts = [
             reader.deserialize(raw, connection.msgtype).position[0]

@@ -64,7 +64,11 @@ def answers(context, node_name: str, timeout: float = LIVENESS_TIMEOUT) -> bool:
     from rcl_interfaces.srv import ListParameters
     from rclpy.executors import SingleThreadedExecutor
 
-    helper = rclpy.create_node(f"liveness_probe_{os.getpid()}", context=context)
+    # Without the command line's arguments: a `-r __node:=NAME` remap would give it the caller's
+    # name (rclpy: "Publisher already registered for node name").
+    helper = rclpy.create_node(
+        f"liveness_probe_{os.getpid()}", context=context, use_global_arguments=False
+    )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(helper)
     try:

@@ -208,7 +208,8 @@ class RcmPlannerClient:
         return self._execution is not None and self._trajectories.cancel(self._execution, timeout)
 
     def execution_result(self, timeout: float | None = None) -> ExecutionOutcome:
-        """Wait for the current execution's end (by default its duration plus a margin)."""
+        """Wait for the current execution's end (by default its duration plus a margin). When
+        the wait ends first, the goal is canceled: no arm moves on after a reported failure."""
         if self._execution is None:
             raise RuntimeError("no execution started: call execute() first")
         outcome = self._trajectories.result(self._execution, timeout)
