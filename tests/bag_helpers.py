@@ -26,6 +26,20 @@ VOLATILE = qos_profile(
 T0 = 1_700_000_000_000_000_000  # ns
 
 
+class FileGrowth:
+    """Called: how many times the file has grown since the first call (a flush each)."""
+
+    def __init__(self, path: Path):
+        self.path, self.size, self.count = path, None, 0
+
+    def __call__(self) -> int:
+        size = self.path.stat().st_size if self.path.exists() else 0
+        if self.size is not None and size > self.size:
+            self.count += 1
+        self.size = size
+        return self.count
+
+
 def validate_mcap(path: Path):
     """Everything rosbag2 and Foxglove rely on, checked with the mcap library alone: header
     profile, summary with statistics that match the data, summary CRC, chunk and data-section

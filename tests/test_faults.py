@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from bag_helpers import FileGrowth
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sim_helpers import status_dict
@@ -162,8 +163,7 @@ def test_killed_simulator_fails_the_execution_fast_and_a_new_one_is_served(syste
     system.plan_and_execute(STRICT.goal, seed=6)
 
 
-def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, tmp_path):
-    bag = tmp_path / "bag"
+def start_recorder(system, bag) -> None:
     system.start(
         "recorder", "rcm_planner", "recorder_node", "--ros-args", "-p", f"output_dir:={bag}"
     )
@@ -175,7 +175,17 @@ def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, 
         60,
         "the recorder subscribed to /joint_states",
     )
+
+
+def test_restarted_planner_and_killed_recorder_leave_the_others_running(system, tmp_path):
+    bag = tmp_path / "bag"
+    start_recorder(system, bag)
     system.plan_and_execute(STRICT.goal, seed=8)
+    # Two more flushes (1 s apart) after the motion: what the kill may not take (a busy machine
+    # delays the recorder; a fixed wait left 47 joint states once).
+    growth = FileGrowth(bag / "bag_0.mcap")
+    growth()
+    system.spin_until(lambda: growth() >= 2, 30, "two flushes of the recorder after the motion")
 
     # The recorder killed mid-run: planner and simulator go on; the bag is repairable.
     system.kill("recorder")

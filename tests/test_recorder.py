@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_helpers import rcm, validate_mcap
+from bag_helpers import FileGrowth, rcm, validate_mcap
 from rclpy.serialization import deserialize_message
 from recorder_publishers import make_messages
 from rosbags.highlevel import AnyReader
@@ -232,20 +232,6 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     # Lost: at most what arrived since the last flush (1 s at 100 Hz), plus the timer's slack.
     lost = published_at_kill - counts[-1]
     assert lost <= 130, f"lost the last {lost:.0f} messages"
-
-
-class FileGrowth:
-    """Called: how many times the file has grown since the first call (a flush each)."""
-
-    def __init__(self, path: Path):
-        self.path, self.size, self.count = path, None, 0
-
-    def __call__(self) -> int:
-        size = self.path.stat().st_size if self.path.exists() else 0
-        if self.size is not None and size > self.size:
-            self.count += 1
-        self.size = size
-        return self.count
 
 
 def test_bad_path_and_full_disk_give_clear_errors_and_the_node_serves_on(tmp_path, processes, ros):
