@@ -39,6 +39,23 @@ def rcm_fields(**fields):
     return values
 
 
+def robot_state_cases(*execute_words: str) -> dict:
+    """The cases about the robot's state, for both services (no simulator in the domain): an
+    empty start and execute=true; `execute_words` also name the missing execution interface."""
+    return {
+        "empty_start_no_joint_states": (
+            {"start": []},
+            R.NO_JOINT_STATE,
+            ["start is empty", "/joint_states"],
+        ),
+        "execute_with_simulator_down": (
+            {"execute": True},
+            R.EXECUTION_FAILED,
+            ["execution failed", *execute_words, "simulator"],
+        ),
+    }
+
+
 # id: (request fields, expected error code, substrings the message must contain)
 CASES = {
     # start / goal shape and values
@@ -191,17 +208,7 @@ CASES = {
         ["unknown planner", "'prm'", "rrt_connect"],
     ),
     "unknown_planner_case": ({"planner": "RRT"}, R.UNKNOWN_PLANNER, ["unknown planner", "'RRT'"]),
-    # the robot's state
-    "empty_start_no_joint_states": (
-        {"start": []},
-        R.NO_JOINT_STATE,
-        ["start is empty", "/joint_states"],
-    ),
-    "execute_with_simulator_down": (
-        {"execute": True},
-        R.EXECUTION_FAILED,
-        ["execution failed", "/iiwa/execute_trajectory", "simulator"],
-    ),
+    **robot_state_cases("/iiwa/execute_trajectory"),
 }
 
 

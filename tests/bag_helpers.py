@@ -12,6 +12,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Chunk, DataEnd, Message, MessageIndex
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from rclpy.serialization import serialize_message
+from recorder_publishers import sample_joint_state, sample_metrics
 
 from rcm_planner.bag import BagWriter, Topic, message_definition, qos_profile, type_hash
 from rcm_planner.bag.cli import add_bag_commands
@@ -107,11 +108,8 @@ def rcm(argv: list[str]) -> int:
 def sample_messages():
     """(topic, log time, message) of a small mixed recording, every field set."""
     from builtin_interfaces.msg import Duration, Time
-    from sensor_msgs.msg import JointState
     from std_msgs.msg import Header, String
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-    from rcm_msgs.msg import PlanningMetrics
 
     names = [f"iiwa_joint_{i}" for i in range(1, 8)]
     result = [("/robot_description", T0, String(data='<robot name="iiwa7"/>'))]
@@ -121,13 +119,7 @@ def sample_messages():
             (
                 "/joint_states",
                 T0 + 10_000_000 * (i + 1),
-                JointState(
-                    header=header,
-                    name=names,
-                    position=[0.01 * i + j for j in range(7)],
-                    velocity=[0.1 * j for j in range(7)],
-                    effort=[-1.0 * j for j in range(7)],
-                ),
+                sample_joint_state(i, header, names),
             )
         )
     point = JointTrajectoryPoint(
@@ -152,15 +144,7 @@ def sample_messages():
         (
             "/rcm_planner/metrics",
             T0 + 60_000_000,
-            PlanningMetrics(
-                planning_time=0.5,
-                iterations=12,
-                nodes=34,
-                path_length=1.5,
-                distance_to_goal=0.001,
-                max_rcm_error=0.0009,
-                waypoints=56,
-            ),
+            sample_metrics(0.5),
         )
     )
     return result

@@ -17,7 +17,9 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 # The tests' helper modules assert too: their failures explained like the tests' own.
-pytest.register_assert_rewrite("bag_helpers", "bad_requests", "insertion_helpers", "sim_helpers")
+pytest.register_assert_rewrite(
+    "bag_helpers", "bad_requests", "insertion_helpers", "ros_helpers", "sim_helpers"
+)
 
 
 class Processes:
@@ -47,11 +49,37 @@ class Processes:
         process that died meanwhile."""
         deadline = time.monotonic() + timeout
         while not client.wait_for_server(timeout=0.5):
-            for process, _ in self.running:
-                assert process.poll() is None, self.log(process)
+            self.assert_alive()
             assert time.monotonic() < deadline, "plan service did not appear:\n" + "\n".join(
                 self.log(process) for process, _ in self.running
             )
+
+    def start_node(self, name: str, package: str, program: str, **parameters):
+        """A node of the project (its installed executable) with ROS parameters."""
+        from rcm_planner.bringup import executable
+
+        def value(v) -> str:
+            if isinstance(v, bool):
+                return str(v).lower()
+            listed = hasattr(v, "__len__") and not isinstance(v, str)
+            return "[" + ",".join(str(x) for x in v) + "]" if listed else str(v)
+
+        settings = [a for k, v in parameters.items() for a in ("-p", f"{k}:={value(v)}")]
+        arguments = ["--ros-args", *settings] if settings else []
+        return self.start(name, [str(executable(package, program)), *arguments])
+
+    def start_sim_at_home_and_planner(self, problem) -> tuple[subprocess.Popen, subprocess.Popen]:
+        """The simulator (the arm at `problem`'s home, its scene) and planner_node."""
+        sim = self.start_node(
+            "sim", "iiwa_sim", "sim_node", initial_positions=problem.home, problem=problem.name
+        )
+        return sim, self.start_node("planner", "rcm_planner", "planner_node")
+
+    def assert_alive(self, *only: subprocess.Popen) -> None:
+        """Fails with its log if a started process (of `only`, when given) has ended."""
+        for process, log in self.running:
+            if not only or process in only:
+                assert process.poll() is None, f"{log.stem} ended:\n{log.read_text()}"
 
     def log(self, process: subprocess.Popen) -> str:
         return next(log for p, log in self.running if p is process).read_text()

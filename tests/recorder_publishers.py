@@ -29,6 +29,34 @@ def _trajectory(i, header, names):
     return JointTrajectory(header=header(i), joint_names=names, points=points)
 
 
+def sample_joint_state(i, header, names):
+    """Joint state number `i` of a recording, every field set."""
+    from sensor_msgs.msg import JointState
+
+    return JointState(
+        header=header,
+        name=names,
+        position=[0.01 * i + j for j in range(7)],
+        velocity=[0.1 * j for j in range(7)],
+        effort=[-float(j) for j in range(7)],
+    )
+
+
+def sample_metrics(planning_time):
+    """Planning metrics with every field set."""
+    from rcm_msgs.msg import PlanningMetrics
+
+    return PlanningMetrics(
+        planning_time=planning_time,
+        iterations=12,
+        nodes=34,
+        path_length=1.5,
+        distance_to_goal=0.001,
+        max_rcm_error=0.0009,
+        waypoints=56,
+    )
+
+
 def _markers(i, header):
     from builtin_interfaces.msg import Duration
     from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
@@ -66,38 +94,15 @@ def _markers(i, header):
 def make_messages() -> dict:
     """Topic -> the messages published on it, in order."""
     from builtin_interfaces.msg import Time
-    from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, Header, String
-
-    from rcm_msgs.msg import PlanningMetrics
 
     names = [f"iiwa_joint_{j}" for j in range(1, 8)]
 
     def header(i):
         return Header(stamp=Time(sec=1000 + i, nanosec=500 + i), frame_id="iiwa_link_0")
 
-    states = [
-        JointState(
-            header=header(i),
-            name=names,
-            position=[0.01 * i + j for j in range(7)],
-            velocity=[0.1 * j for j in range(7)],
-            effort=[-float(j) for j in range(7)],
-        )
-        for i in range(20)
-    ]
-    metrics = [
-        PlanningMetrics(
-            planning_time=0.5 + i,
-            iterations=12,
-            nodes=34,
-            path_length=1.5,
-            distance_to_goal=0.001,
-            max_rcm_error=0.0009,
-            waypoints=56,
-        )
-        for i in range(2)
-    ]
+    states = [sample_joint_state(i, header(i), names) for i in range(20)]
+    metrics = [sample_metrics(0.5 + i) for i in range(2)]
     return {
         "/robot_description": [String(data='<robot name="iiwa7_needle"/>')],
         "/joint_states": states,

@@ -1,18 +1,19 @@
 """sim_node as a process for the tests that talk to it over DDS (the Sim class), its trajectory
 status messages as dicts, and the joint values the simulator starts at (the seed's start)."""
 
-import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import spin_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from iiwa_needle_description import JOINT_NAMES
+from iiwa_needle_description import JOINT_NAMES, mjcf
 from rcm_msgs.msg import TrajectoryStatus
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,15 +103,13 @@ class Sim:
         )
 
     def wait_for(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert self.process.poll() is None, (
-                f"sim_node exited:\n{self.processes.log(self.process)}"
-            )
-            assert time.monotonic() < deadline, (
-                f"no {what} within {timeout} s; sim_node log:\n{self.processes.log(self.process)}"
-            )
-            self.executor.spin_once(timeout_sec=0.02)
+        spin_until(
+            self.executor,
+            condition,
+            timeout,
+            what,
+            lambda: self.processes.assert_alive(self.process),
+        )
 
     def status(self, goal_id, *states, timeout=20.0):
         self.wait_for(
@@ -143,3 +142,20 @@ class Sim:
 
 def stamp(msg):
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def mujoco_pose(model, data, body: str, q) -> np.ndarray:
+    """4x4 pose of a body of the MuJoCo model (built from the same URDF, its own kinematics)."""
+    data.qpos[mjcf.joint_addresses(model)] = q
+    mujoco.mj_kinematics(model, data)
+    pose = np.eye(4)
+    pose[:3, :3] = data.body(body).xmat.reshape(3, 3)
+    pose[:3, 3] = data.body(body).xpos
+    return pose
+
+
+def pose_errors(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Distance [m] and rotation angle [rad] between two poses."""
+    relative = a[:3, :3].T @ b[:3, :3]
+    angle = float(np.arccos(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)))
+    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), angle

@@ -3,7 +3,7 @@ simulator in its domain): each gets its error code and a message naming what is 
 insertion still succeeds afterwards."""
 
 import pytest
-from bad_requests import NAN, STRICT, R, make_request, rcm_fields
+from bad_requests import NAN, STRICT, R, make_request, rcm_fields, robot_state_cases
 
 from rcm_msgs.srv import PlanInsertion
 from rcm_planner.core import load_problem
@@ -34,16 +34,7 @@ INSERTION_CASES = {
         ["retraction", "through the port"],
     ),
     "unknown_planner": ({"planner": "prm"}, R.UNKNOWN_PLANNER, ["prm"]),
-    "empty_start_no_joint_states": (
-        {"start": []},
-        R.NO_JOINT_STATE,
-        ["start is empty", "/joint_states"],
-    ),
-    "execute_with_simulator_down": (
-        {"execute": True},
-        R.EXECUTION_FAILED,
-        ["execution failed", "simulator"],
-    ),
+    **robot_state_cases(),
 }
 
 

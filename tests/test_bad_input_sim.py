@@ -3,7 +3,6 @@ the reason and does not move the robot, and a valid trajectory still succeeds af
 
 import math
 import os
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -13,6 +12,7 @@ from builtin_interfaces.msg import Duration
 from conftest import Processes, own_ros_node
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from sim_helpers import status_dict
 from std_msgs.msg import Float64MultiArray
@@ -156,6 +156,10 @@ def _talk_to(process, processes, node, executor):
             Float64MultiArray, "/iiwa/joint_position_command", 10
         ),
     }
+
+    def wait(condition, timeout, what):
+        spin_until(executor, condition, timeout, what, lambda: processes.assert_alive(process))
+
     world = SimpleNamespace(
         process=process,
         processes=processes,
@@ -163,9 +167,9 @@ def _talk_to(process, processes, node, executor):
         statuses=statuses,
         states=states,
         publishers=publishers,
+        wait=wait,
     )
-    spin_until(
-        world,
+    world.wait(
         lambda: (
             states and statuses and all(p.get_subscription_count() for p in publishers.values())
         ),
@@ -175,21 +179,10 @@ def _talk_to(process, processes, node, executor):
     return world
 
 
-def spin_until(world, condition, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert world.process.poll() is None, (
-            f"died while waiting for {what}:\n" + world.processes.log(world.process)
-        )
-        assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-        world.executor.spin_once(timeout_sec=0.05)
-
-
 def _send_and_wait(sim, message, timeout=20):
     last_id = max(s["id"] for s in sim.statuses)
     sim.publishers[type(message)].publish(message)
-    spin_until(
-        sim,
+    sim.wait(
         lambda: any(
             s["id"] > last_id and s["state"] in ("rejected", "succeeded") for s in sim.statuses
         ),
@@ -214,7 +207,7 @@ def test_malformed_goal_is_rejected_by_the_simulator_with_the_reason(sim, case):
     for needle in needles:
         assert needle in status["reason"], f"{case}: {needle!r} not in {status['reason']!r}"
     count = len(sim.states)
-    spin_until(sim, lambda: len(sim.states) > count + 5, 20, "more joint states")
+    sim.wait(lambda: len(sim.states) > count + 5, 20, "more joint states")
     assert np.abs(_position(sim.states[-1]) - before).max() < 1e-3, (
         "a rejected goal moved the robot"
     )
@@ -228,8 +221,7 @@ def test_a_valid_trajectory_still_succeeds_after_the_malformed_ones(sim):
     assert status["state"] == "succeeded", status
     # (the joint states queued before the status may still be on their way: wait for one at the
     # target)
-    spin_until(
-        sim,
+    sim.wait(
         lambda: np.abs(_position(sim.states[-1]) - target).max() < 1e-3,
         10,
         "joint states at the target",

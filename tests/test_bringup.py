@@ -1,51 +1,14 @@
 """`rcm bringup`: starts the nodes with prefixed logs, stops all on SIGINT or when one dies."""
 
 import os
-import queue
 import signal
 import subprocess
-import threading
 import time
 
 import pytest
+from ros_helpers import Output
 
 from rcm_planner.bringup import executable
-
-
-class Output:
-    """The bring-up's output lines, read in a thread so that waiting never blocks."""
-
-    def __init__(self, process):
-        self.lines: queue.Queue = queue.Queue()
-        self.seen: list[str] = []
-        self._reader = threading.Thread(
-            target=lambda: [self.lines.put(line) for line in process.stdout], daemon=True
-        )
-        self._reader.start()
-
-    def everything(self, timeout: float = 10) -> list[str]:
-        """Every line, once the output has ended (the process and its children are gone)."""
-        self._reader.join(timeout)
-        assert not self._reader.is_alive(), "the output did not end"
-        while not self.lines.empty():
-            self.seen.append(self.lines.get())
-        return self.seen
-
-    def wait_for(self, text, timeout):
-        """The first line, seen before or arriving within `timeout` s, that contains `text`."""
-        earlier = next((line for line in self.seen if text in line), None)
-        if earlier is not None:
-            return earlier
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                line = self.lines.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            self.seen.append(line)
-            if text in line:
-                return line
-        pytest.fail(f"no {text!r} within {timeout} s:\n" + "".join(self.seen))
 
 
 @pytest.fixture

@@ -8,13 +8,13 @@ import time
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from sim_helpers import status_dict
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from rcm_msgs.msg import TrajectoryStatus
 from rcm_msgs.srv import PlanPath
-from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, ErrorCode, RobotModel, load_problem, tool_geometry
 from rcm_planner.demo import contour_error
@@ -53,21 +53,14 @@ class World:
         )
 
     def spin_until(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            for process, _ in self.processes.running:
-                assert process.poll() is None, self.processes.log(process)
-            assert time.monotonic() < deadline, f"timed out waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.02)
+        spin_until(self.executor, condition, timeout, what, self.processes.assert_alive)
 
 
 @pytest.fixture
 def world(processes, ros_node):
     # Joint states stamped with sim time: motion derivatives exact however busy the machine is.
-    processes.start(
-        "sim", [str(executable("iiwa_sim", "sim_node")), "--ros-args", "-p", "publish_clock:=true"]
-    )
-    processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
+    processes.start_node("sim", "iiwa_sim", "sim_node", publish_clock=True)
+    processes.start_node("planner", "rcm_planner", "planner_node")
     world = World(processes, ros_node)
     processes.wait_for_plan_service(world.client, timeout=60)
     world.spin_until(lambda: world.states, 30, "/joint_states")
@@ -198,22 +191,14 @@ def test_execute_right_after_start_up_succeeds_only_when_executed(processes, ros
     goal = STRICT.start.copy()
     goal[6] += 0.3  # spins the needle about its own axis: on the RCM manifold, a short motion
     for attempt in range(STARTS_IN_A_ROW):
-        for name, package, program in (
-            ("sim", "iiwa_sim", "sim_node"),
-            ("planner", "rcm_planner", "planner_node"),
-            ("recorder", "rcm_planner", "recorder_node"),
-        ):
-            processes.start(
-                f"{name}_{attempt}",
-                [
-                    str(executable(package, program)),
-                    "--ros-args",
-                    "-p",
-                    f"output_dir:={tmp_path / str(attempt)}",
-                ]
-                if name == "recorder"
-                else [str(executable(package, program))],
-            )
+        processes.start_node(f"sim_{attempt}", "iiwa_sim", "sim_node")
+        processes.start_node(f"planner_{attempt}", "rcm_planner", "planner_node")
+        processes.start_node(
+            f"recorder_{attempt}",
+            "rcm_planner",
+            "recorder_node",
+            output_dir=tmp_path / str(attempt),
+        )
         processes.wait_for_plan_service(world.client, timeout=60)
         response = world.client.plan(
             start=STRICT.start, goal=goal, planner="rrt_connect", seed=1, execute=True

@@ -4,19 +4,13 @@ import time
 
 import numpy as np
 import pytest
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 
 from rcm_msgs.srv import PlanPath
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem, tool_geometry
-
-
-def spin_until(executor, condition, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        executor.spin_once(timeout_sec=0.05)
 
 
 @pytest.fixture

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from bag_helpers import FileGrowth
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from sim_helpers import status_dict
 
@@ -77,11 +78,7 @@ class System:
             assert process.poll() is None, f"{name} died:\n" + self.processes.log(process)
 
     def spin_until(self, condition, timeout, what) -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            self.alive()
-            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor, condition, timeout, what, self.alive)
 
     def fresh_states(self, count: int = 3) -> None:
         """Wait for `count` new /joint_states from a running simulator."""

@@ -12,7 +12,6 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from rcm_msgs.srv import PlanInsertion
-from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import tool_geometry
 
@@ -42,19 +41,7 @@ def test_executed_insertion_and_retraction_enter_the_body_only_through_the_port(
 def start_sim_at_home_and_planner(processes, ros_node):
     """The simulator (the arm at home, the default scene) and planner_node, a client of the planner
     and the joint states as they come, once the first has come."""
-    home = ",".join(str(v) for v in PROBLEM.home)
-    sim = processes.start(
-        "sim",
-        [
-            str(executable("iiwa_sim", "sim_node")),
-            "--ros-args",
-            "-p",
-            f"initial_positions:=[{home}]",
-            "-p",
-            f"problem:={PLANNER.settings.problem}",
-        ],
-    )
-    planner = processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
+    sim, planner = processes.start_sim_at_home_and_planner(PROBLEM)
     client = RcmPlannerClient(node=ros_node)
     processes.wait_for_plan_service(client, timeout=60)
     states = []

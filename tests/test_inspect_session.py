@@ -16,6 +16,7 @@ from builtin_interfaces.msg import Duration
 from conftest import Processes
 from rclpy.context import Context
 from rclpy.serialization import serialize_message
+from ros_helpers import spin_until
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -25,7 +26,6 @@ from rcm_msgs.msg import PlanInfo, RcmConstraint
 from rcm_planner.bag import BagReader, BagWriter
 from rcm_planner.bag.inspection import execution
 from rcm_planner.bag.sessions import Port
-from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RcmPlanner, project_to_rcm, tool_geometry
 from rcm_planner.demo.session import contour_error
@@ -47,38 +47,9 @@ def rcm_error(q) -> float:
     return tool_geometry(*DATA.tool(np.asarray(q)), PORT.point).rcm_distance
 
 
-def _wait(executor, condition, what: str, timeout: float, processes) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        for process, _ in processes.running:
-            assert process.poll() is None, processes.log(process)
-        assert time.monotonic() < deadline, f"not within {timeout} s: {what}"
-        executor.spin_once(timeout_sec=0.05)
-
-
 def _start(processes, bag) -> None:
-    home = ",".join(str(v) for v in PROBLEM.home)
-    processes.start(
-        "sim",
-        [
-            str(executable("iiwa_sim", "sim_node")),
-            "--ros-args",
-            "-p",
-            f"initial_positions:=[{home}]",
-            "-p",
-            f"problem:={PLANNER.settings.problem}",
-        ],
-    )
-    processes.start("planner", [str(executable("rcm_planner", "planner_node"))])
-    processes.start(
-        "recorder",
-        [
-            str(executable("rcm_planner", "recorder_node")),
-            "--ros-args",
-            "-p",
-            f"output_dir:={bag}",
-        ],
-    )
+    processes.start_sim_at_home_and_planner(PROBLEM)
+    processes.start_node("recorder", "rcm_planner", "recorder_node", output_dir=bag)
 
 
 def _motions(client):
@@ -118,12 +89,20 @@ def session(tmp_path_factory):
                 for t in ("/joint_states", "/iiwa/active_trajectory", "/rcm_planner/plan_info")
             )
 
-        _wait(client._executor, recording, "the recorder", 30, processes)
+        spin_until(client._executor, recording, 30, "the recorder", processes.assert_alive)
         responses = _motions(client)
         stop = node.create_client(Trigger, "/recorder_node/stop")
-        _wait(client._executor, stop.service_is_ready, "the recorder's ~/stop", 20, processes)
+        spin_until(
+            client._executor,
+            stop.service_is_ready,
+            20,
+            "the recorder's ~/stop",
+            processes.assert_alive,
+        )
         future = stop.call_async(Trigger.Request())
-        _wait(client._executor, future.done, "the recorder's answer", 20, processes)
+        spin_until(
+            client._executor, future.done, 20, "the recorder's answer", processes.assert_alive
+        )
         assert future.result().success, future.result().message
         yield SimpleNamespace(bag=directory / "bag", responses=responses)
     finally:

@@ -20,11 +20,10 @@ import numpy as np
 import pytest
 import websockets
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from ros_helpers import Output, spin_until
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import JointState
-from test_bringup import Output
-from test_execution import spin_until
-from test_transforms import mujoco_pose, pose_errors
+from sim_helpers import mujoco_pose, pose_errors
 from trajectory_msgs.msg import JointTrajectory
 
 from iiwa_needle_description import mjcf, urdf_path

@@ -1,12 +1,12 @@
 """planner_node in a subprocess, called over DDS with RcmPlannerClient."""
 
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -22,16 +22,6 @@ LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
 SHORT_YAML = "{planner: rrt_connect, goal: [0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0]}"
-
-
-def spin_until(executor, condition, timeout, what, process=None, processes=None):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if process is not None and process.poll() is not None:
-            pytest.fail(f"process died while waiting for {what}:\n{processes.log(process)}")
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout} s waiting for {what}")
-        executor.spin_once(timeout_sec=0.05)
 
 
 def request_from_yaml(text: str) -> PlanPath.Request:
@@ -65,7 +55,7 @@ def test_plan_over_dds_with_joint_states_as_start(planner, ros_node, processes):
     )
     joint_state = JointState(name=list(JOINT_NAMES), position=strict.start.tolist())
     ros_node.create_timer(0.02, lambda: states.publish(joint_state))
-    spin_until(executor, lambda: errors, 20, "/rcm_planner/rcm_error", process, processes)
+    spin_until(executor, lambda: errors, 20, "/rcm_planner/rcm_error", processes.assert_alive)
     assert errors[-1] < 1e-9  # the start is on the RCM
 
     response = client.call(request_from_yaml(SHORT_YAML), timeout=60)

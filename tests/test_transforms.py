@@ -6,38 +6,21 @@ it."""
 import mujoco
 import numpy as np
 import pytest
+from ros_helpers import spin_until
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
+from sim_helpers import mujoco_pose, pose_errors
 from std_srvs.srv import Trigger
-from test_execution import spin_until
 
 from iiwa_needle_description import mjcf
 from rcm_planner.bag.transforms import TF_TYPE, TransformSynthesizer, tf_topics
-from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import JOINT_NAMES, RobotModel, load_problem
 from rcm_planner.core.frames import PORT_FRAME, FrameTree
 from rcm_planner.port_frame import TF2_INSTALLED
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def mujoco_pose(model, data, body: str, q) -> np.ndarray:
-    """4x4 pose of a body of the MuJoCo model (built from the same URDF, its own kinematics)."""
-    data.qpos[mjcf.joint_addresses(model)] = q
-    mujoco.mj_kinematics(model, data)
-    pose = np.eye(4)
-    pose[:3, :3] = data.body(body).xmat.reshape(3, 3)
-    pose[:3, 3] = data.body(body).xpos
-    return pose
-
-
-def pose_errors(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """Distance [m] and rotation angle [rad] between two poses."""
-    relative = a[:3, :3].T @ b[:3, :3]
-    angle = float(np.arccos(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)))
-    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), angle
 
 
 def test_every_link_frame_matches_mujoco():
@@ -138,17 +121,9 @@ def read_transforms(bag):
 def recorded_plan(processes, ros_node, tmp_path):
     """A bag of the simulator, planner and recorder while an rrt_connect plan is executed."""
     bag = tmp_path / "bag"
-    for name, package in (("sim", "iiwa_sim"), ("planner", "rcm_planner")):
-        processes.start(name, [str(executable(package, f"{name}_node"))])
-    recorder = processes.start(
-        "recorder",
-        [
-            str(executable("rcm_planner", "recorder_node")),
-            "--ros-args",
-            "-p",
-            f"output_dir:={bag}",
-        ],
-    )
+    processes.start_node("sim", "iiwa_sim", "sim_node")
+    processes.start_node("planner", "rcm_planner", "planner_node")
+    recorder = processes.start_node("recorder", "rcm_planner", "recorder_node", output_dir=bag)
     client = RcmPlannerClient(node=ros_node)
     processes.wait_for_plan_service(client, timeout=30)
 
