@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 from geometry_msgs.msg import Point
-from rclpy.action import ActionClient
 from trajectory_msgs.msg import JointTrajectory
 
 from rcm_msgs.action import ExecuteTrajectory
+from rcm_node_tools.action_client import RecordingActionClient
 
 ACTION = "/iiwa/execute_trajectory"
 SERVER_WAIT = 5.0  # s for the action server (right after a bring-up, discovery takes seconds)
@@ -81,7 +81,9 @@ class TrajectoryExecutor:
     owns its executor) or by polling it (a node spun by other threads)."""
 
     def __init__(self, node, wait: Callable, callback_group=None):
-        self._client = ActionClient(node, ExecuteTrajectory, ACTION, callback_group=callback_group)
+        self._client = RecordingActionClient(
+            node, ExecuteTrajectory, ACTION, callback_group=callback_group
+        )
         self._wait = wait
 
     def destroy(self) -> None:
