@@ -137,9 +137,12 @@ def run_node(module: str) -> int:
     """A node's console script: SIGINT and SIGTERM are handled from the first instant, also during
     the seconds its imports take (a bring-up that stops because another node failed at start would
     otherwise get a KeyboardInterrupt traceback); if one came meanwhile, it ends at once, else runs
-    `module`'s main(stop=...)."""
+    `module`'s main(stop=...). Fast DDS gets the nodes' service profile (dds.py)."""
     import importlib
 
+    from .dds import use_service_profile
+
     stop = stop_on_signals()
+    use_service_profile()
     main = importlib.import_module(module).main
     return 0 if stop.is_set() else main(sys.argv, stop=stop)
