@@ -28,7 +28,7 @@ LONGER_THAN_THE_DEFAULT = 1.5
     ],
 )
 def test_the_profile_is_used_unless_another_is_chosen(environ, used):
-    before = dict(environ)
+    before, environ = environ, dict(environ)  # the parameter's own dict stays as it was
     assert use_service_profile(environ) is used
     assert environ == ({**before, PROFILE_VARIABLE: str(SERVICE_PROFILE)} if used else before)
 
