@@ -55,7 +55,7 @@ class PlanPublisher:
     def __init__(self, node, robot, scene, markers_of_maps):
         self._node, self._robot, self._scene = node, robot, scene
         self._markers_of_maps = markers_of_maps
-        self._lock, self._order = threading.Lock(), threading.Lock()
+        self._constraint_lock, self._order = threading.Lock(), threading.Lock()
         self._trajectory_pub = node.create_publisher(
             JointTrajectory, "/rcm_planner/trajectory", LATCHED
         )
@@ -72,7 +72,7 @@ class PlanPublisher:
         """Publishes a core RcmConstraint when it differs from the last (latched: a late
         subscriber gets the one that is active)."""
         message = constraint_to_msg(constraint)
-        with self._lock:
+        with self._constraint_lock:
             if message == self._constraint:
                 return
             self._constraint = message
@@ -111,9 +111,9 @@ class PlanPublisher:
         )
 
     def _show(self, markers: MarkerArray | None) -> None:
-        """The last plan's markers (`markers` replaces them) with the port map's."""
-        with self._lock:
-            if markers is not None:
-                self._plan_markers = markers
-            shown = [*self._plan_markers.markers, *self._markers_of_maps()]
+        """The last plan's markers (`markers` replaces them) with the port map's. Only the
+        worker thread of `later` runs it: the plan's markers need no lock."""
+        if markers is not None:
+            self._plan_markers = markers
+        shown = [*self._plan_markers.markers, *self._markers_of_maps()]
         self._markers_pub.publish(MarkerArray(markers=shown))
