@@ -123,7 +123,9 @@ def refuse_if_served(node, service: str, what: str, joined: float) -> None:
     """Raises AlreadyRunning when another live node already serves `service`; call before this
     node creates it. `joined`: time.monotonic() when the node was created (discovery started)."""
     time.sleep(max(0.0, joined + DISCOVERY_WINDOW - time.monotonic()))
-    if not any(name == service for name, _ in node.get_service_names_and_types()):
+    # Servers only: the graph's service names also come from clients (a client waiting for the
+    # planner made every planner probe its own unspun self, 1 s, and leave a stale request).
+    if not node.count_services(service):
         return
     # The graph looks nodes up by name: another node of this node's name hides behind this one.
     candidates = servers_of(node, service) or [node.get_fully_qualified_name()]
