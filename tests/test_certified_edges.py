@@ -3,6 +3,7 @@ safety distances from MuJoCo's own kinematics of the same URDF (not Pinocchio), 
 edge check against the densely sampled worst error of random edges on the manifold, with the
 tolerance set just above and just below it (the Python reference and the compiled kernel)."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -45,15 +46,7 @@ def rcm_error(q) -> float:
 
 
 def constraint_with(**changes) -> RcmConstraint:
-    c = STRICT.constraint
-    values = {
-        "point": c.point,
-        "outward_normal": c.outward_normal,
-        "tolerance": c.tolerance,
-        "safety_radius": c.safety_radius,
-        "max_tilt": c.max_tilt,
-    }
-    return RcmConstraint(**{**values, **changes})
+    return dataclasses.replace(STRICT.constraint, **changes)
 
 
 def failing(constraint, q) -> list[str]:

@@ -1,5 +1,6 @@
 """The core checks: RCM, orientation, tilt, safety radius, joint limits, collisions, edges."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -104,17 +105,8 @@ def test_residual_jacobian_matches_finite_differences(robot, strict):
     np.testing.assert_allclose(jacobian, numeric, atol=1e-7)
 
 
-def constraint_with(strict, **changes):
-    c = strict.constraint
-    values = {
-        "point": c.point,
-        "outward_normal": c.outward_normal,
-        "tolerance": c.tolerance,
-        "safety_radius": c.safety_radius,
-        "max_tilt": c.max_tilt,
-    }
-    values.update(changes)
-    return RcmConstraint(**values)
+def constraint_with(strict, **changes) -> RcmConstraint:
+    return dataclasses.replace(strict.constraint, **changes)
 
 
 def names_failing(robot, constraint, q, settings=None):
