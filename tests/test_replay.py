@@ -26,6 +26,12 @@ REPLAY = (
 )
 
 
+def start_replay(processes, bag: Path, *options: str):
+    """`rcm bag replay BAG OPTIONS`, once this test's node has subscribed (10 s at most)."""
+    command = [sys.executable, "-c", REPLAY, "replay", str(bag), *options]
+    return processes.start("replay", [*command, "--wait-for-subscribers", "10"])
+
+
 def timed_bag(path: Path) -> list[int]:
     """/robot_description latched at 0, then /rcm_test/counter at irregular times; their log
     times."""
@@ -97,19 +103,7 @@ def test_replay_reproduces_order_timing_and_latching(tmp_path, processes, ros_no
 
     times = timed_bag(tmp_path / "bag")
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    player = processes.start(
-        "replay",
-        [
-            sys.executable,
-            "-c",
-            REPLAY,
-            "replay",
-            str(tmp_path / "bag"),
-            "--loop",
-            "--wait-for-subscribers",
-            "10",
-        ],
-    )
+    player = start_replay(processes, tmp_path / "bag", "--loop")
     got = receive(
         ros_node,
         {"/rcm_test/counter": (Int32, 100), "/robot_description": (String, latched)},
@@ -146,24 +140,11 @@ def test_replay_rate_offset_and_topic_selection(tmp_path, processes, ros_node):
     times = timed_bag(tmp_path / "bag")
     offset = 0.2
     kept = [t for t in times if t >= T0 + offset * 1e9]
-    player = processes.start(
-        "replay",
-        [
-            sys.executable,
-            "-c",
-            REPLAY,
-            "replay",
-            str(tmp_path / "bag"),
-            "--rate",
-            "2",
-            "--start-offset",
-            str(offset),
-            "--wait-for-subscribers",
-            "10",
-            "--topics",
-            "/rcm_test/counter",
-            "/robot_description",
-        ],
+    player = start_replay(
+        processes,
+        tmp_path / "bag",
+        *("--rate", "2", "--start-offset", str(offset)),
+        *("--topics", "/rcm_test/counter", "/robot_description"),
     )
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     got = receive(
@@ -197,10 +178,7 @@ def replay_all(processes, ros_node, bag: Path, expected: int) -> list[int]:
     """Replays the bag to this test's node: the counters received, in order."""
     from std_msgs.msg import Int32
 
-    player = processes.start(
-        "replay",
-        [sys.executable, "-c", REPLAY, "replay", str(bag), "--wait-for-subscribers", "10"],
-    )
+    player = start_replay(processes, bag)
     got = receive(
         ros_node,
         {"/rcm_test/counter": (Int32, 1000)},
