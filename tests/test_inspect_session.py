@@ -248,6 +248,8 @@ def test_the_bag_holds_the_status_and_each_plan(session):
     assert infos[0].problem == PLANNER.settings.problem and infos[0].trajectory_points == 0
     plans = infos[1:]
     assert [p.service for p in plans] == ["plan_insertion", "plan", "plan_insertion"]
+    # rrt_connect named for the plan; the insertions' free-space phases by default
+    assert [p.planner for p in plans] == ["rrt_connect"] * 3
     for plan, response in zip(plans, session.responses):
         assert plan.trajectory_points == len(response.trajectory.points)
         assert list(plan.phase_names) == list(getattr(response, "phase_names", ["rcm_motion"]))
@@ -255,7 +257,9 @@ def test_the_bag_holds_the_status_and_each_plan(session):
 
 
 def _plan_info(points: int, duration: float, crossing: float) -> PlanInfo:
-    info = PlanInfo(problem="seed_strict", service="plan_insertion", trajectory_points=points)
+    info = PlanInfo(
+        problem="seed_strict", service="plan_insertion", planner="rrt", trajectory_points=points
+    )
     info.duration, info.port_crossing_time = duration, crossing
     info.phase_names, info.phase_starts = ["approach", "insertion"], [0.0, 0.5]
     point = PORT.point
@@ -310,3 +314,4 @@ def test_phases_from_a_bag_written_by_hand(tmp_path, capsys):
     assert (
         "insertion" in out and "through the port 1.20-2.00 s" in out and "tolerance 4.00 mm" in out
     )
+    assert "  rrt; phases approach 0.00, insertion 0.50 s;" in out

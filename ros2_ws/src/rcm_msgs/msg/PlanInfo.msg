@@ -11,6 +11,9 @@ string problem
 
 # The service that planned it: "plan" (PlanPath) or "plan_insertion"; "" at start-up.
 string service
+# The planner that planned it, as named to the service or its default: PlanPath's planner, or
+# PlanInsertion's planner of the free-space phases (approach, departure); "" at start-up.
+string planner
 
 # header.stamp of the plan's trajectory (as on /rcm_planner/trajectory and in the response).
 builtin_interfaces/Time trajectory_stamp

@@ -25,13 +25,14 @@ class PlanInfoPublisher:
             )
         )
 
-    def publish(self, response, constraint) -> None:
+    def publish(self, response, constraint, planner: str) -> None:
         """After a successful PlanPath or PlanInsertion: `response` with its trajectory (and
-        phases), `constraint` the plan's (core.RcmConstraint)."""
+        phases), `constraint` the plan's (core.RcmConstraint), `planner` the planner's name."""
         trajectory = response.trajectory
         last = trajectory.points[-1].time_from_start
         message = PlanInfo(
             problem=self._problem,
+            planner=planner,
             trajectory_stamp=trajectory.header.stamp,
             trajectory_points=len(trajectory.points),
             duration=last.sec + last.nanosec * 1e-9,

@@ -226,7 +226,8 @@ def _trajectory_line(k: int, trajectory: sessions.Executed) -> str:
         )
         if trajectory.rcm_max is not None:
             port += f" (RCM error max {trajectory.rcm_max * 1e3:.3f} mm)"
-    return f"{head}  phases {phases} s; {port}; {tracking}"
+    by = f"{plan.planner}; " if plan.planner else ""
+    return f"{head}  {by}phases {phases} s; {port}; {tracking}"
 
 
 def _execution_lines(executed: Execution, problem: str) -> list[str]:

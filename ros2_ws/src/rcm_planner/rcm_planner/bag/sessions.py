@@ -38,6 +38,7 @@ class Plan:
     phase_starts: list[float]  # s from the trajectory's start
     port_crossing_time: float  # s, -1: none
     port: Port
+    planner: str = ""  # "": a bag from before PlanInfo named it
 
     @property
     def kind(self) -> str:
@@ -121,6 +122,7 @@ def plans(reader: BagReader) -> list[Plan]:
             [float(t) for t in message.phase_starts],
             float(message.port_crossing_time),
             _port(message.rcm),
+            getattr(message, "planner", ""),
         )
         for _, received, message in reader.decoded([PLAN_INFO])
         if message.trajectory_points
