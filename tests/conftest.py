@@ -85,16 +85,22 @@ class Processes:
         return next(log for p, log in self.running if p is process).read_text()
 
     def stop_all(self) -> None:
-        for process, _ in self.running:
-            for sig, wait in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        """All at once: each escalation step signals every process still running, then waits
+        for them together (one by one, a test with many processes spent seconds on its stops)."""
+        for sig, wait in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            signalled = []
+            for process, _ in self.running:
                 if process.poll() is not None:
-                    break
+                    continue
                 try:
                     os.killpg(process.pid, sig)
+                    signalled.append(process)
                 except ProcessLookupError:
-                    break
+                    continue
+            deadline = time.monotonic() + wait
+            for process in signalled:
                 try:
-                    process.wait(wait)
+                    process.wait(max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     continue
 
