@@ -22,7 +22,10 @@ from rcm_planner.execution import ExecutionCode
 
 STRICT = load_problem("seed_strict")
 DATA = RobotModel().create_data()
-STARTS_IN_A_ROW = 20
+# Start-ups in a row for the old start-up race (a success reported before the simulator's
+# subscription matched): 20 passed in 10 loaded repeats and every CI run since; 15 keeps CI in its
+# 15 minutes.
+STARTS_IN_A_ROW = 15
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
