@@ -62,7 +62,7 @@ from .core import (
     RcmPlanner,
     tool_geometry,
 )
-from .core.insertion import FREE_SPACE_PLANNER, InsertionPlanner, InsertionRequest
+from .core.insertion import InsertionPlanner, InsertionRequest
 from .execution import TrajectoryExecutor, poll_future
 from .node_support import declare_settings, without_node_name
 from .plan_info import PlanInfoPublisher
@@ -307,7 +307,7 @@ class PlannerNode(Node):
         constraint = self.planner.request_constraint(constraint)
         with self._state_lock:  # the live RCM error is to the last plan's port
             self._active_constraint = constraint
-        self._plan_info.publish(response, constraint, self._planner_name(request))
+        self._plan_info.publish(response, constraint, result.planner)
         self.plans.plan(result.trajectory, trajectory, constraint)
         if request.execute:
             outcome = self._executor.execute(
@@ -316,11 +316,6 @@ class PlannerNode(Node):
             response.message += f"; {outcome.describe()}"
             if not outcome.succeeded:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
-
-    def _planner_name(self, request) -> str:
-        if isinstance(request, PlanInsertion.Request):
-            return request.planner or FREE_SPACE_PLANNER
-        return request.planner or self.planner.settings.default_planner
 
     def _simulator_silence(self):
         """A watchdog for an execution: a killed simulator sends no result (and DDS may take many

@@ -22,7 +22,7 @@ it can leave along (rcm_motion, retraction, departure).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -96,7 +96,8 @@ class InsertionPlanner:
         try:
             job = self._job(request, started)
             phases, axis = self._retraction(job) if request.retract else self._insertion(job)
-            return compose(self.robot, phases, axis, job.constraint.point, started)
+            result = compose(self.robot, phases, axis, job.constraint.point, started)
+            return replace(result, planner=job.free_planner)
         except PlanError as error:
             return InsertionResult(
                 False,

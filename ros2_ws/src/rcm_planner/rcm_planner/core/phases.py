@@ -28,6 +28,7 @@ class InsertionResult:
     through_port: tuple[int, int] | None = None
     metrics: PlanMetrics | None = None
     axis: np.ndarray | None = None  # unit insertion direction (base -> tip)
+    planner: str = ""  # the free-space phases' planner
 
     @property
     def port_crossing_time(self) -> float:
