@@ -18,9 +18,9 @@ import foxglove.layouts as fl
 
 LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "foxglove.json"
 STATUS = "/iiwa/trajectory_status"
-# TrajectoryStatus.state: IDLE, EXECUTING, SUCCEEDED, PREEMPTED, REJECTED, CANCELED
-STATES = ("idle", "executing", "succeeded", "preempted", "rejected", "canceled")
-COLOURS = ("#888888", "#2f80ed", "#27ae60", "#f2994a", "#eb5757", "#f2c94c")
+# TrajectoryStatus.state: IDLE, EXECUTING, SUCCEEDED, PREEMPTED, REJECTED, CANCELED, ABORTED
+STATES = ("idle", "executing", "succeeded", "preempted", "rejected", "canceled", "aborted")
+COLOURS = ("#888888", "#2f80ed", "#27ae60", "#f2994a", "#eb5757", "#f2c94c", "#9b51e0")
 
 
 def three_d() -> fl.ThreeDeePanel:

@@ -174,3 +174,75 @@ def write_sample(path: Path, **options) -> list:
         writer.write(name, data, log_time, log_time - 1000)
     writer.close()
     return messages
+
+
+SESSION_TOPICS = {
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/iiwa/active_trajectory": "trajectory_msgs/msg/JointTrajectory",
+    "/rcm_planner/plan_info": "rcm_msgs/msg/PlanInfo",
+}
+
+
+def plan_info(
+    points: int,
+    duration: float,
+    crossing: float,
+    port,
+    tolerance: float,
+    phases=(("approach", 0.0), ("insertion", 0.5)),
+    planner: str = "rrt",
+    problem: str = "seed_strict",
+):
+    """A /rcm_planner/plan_info of a plan of `points` over `duration` [s] whose needle crosses
+    the port (at `port` [m], with `tolerance` [m]) at `crossing` [s] (-1: never)."""
+    from rcm_msgs.msg import PlanInfo, RcmConstraint
+
+    service = "plan_insertion" if len(phases) > 1 else "plan"
+    info = PlanInfo(problem=problem, service=service, planner=planner, trajectory_points=points)
+    info.duration, info.port_crossing_time = duration, crossing
+    info.phase_names, info.phase_starts = [n for n, _ in phases], [t for _, t in phases]
+    info.rcm = RcmConstraint(tolerance=tolerance)
+    info.rcm.point.x, info.rcm.point.y, info.rcm.point.z = (float(v) for v in port)
+    return info
+
+
+def executed_trajectory(started: int, times, positions, joint_names):
+    """As the simulator reports it on /iiwa/active_trajectory: stamped `started` [ns since T0],
+    the points at `times` [s]."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    trajectory = JointTrajectory(
+        joint_names=list(joint_names),
+        points=[
+            JointTrajectoryPoint(
+                positions=list(q),
+                time_from_start=Duration(sec=int(t), nanosec=round(t * 1e9) % 1_000_000_000),
+            )
+            for t, q in zip(times, positions)
+        ],
+    )
+    trajectory.header.stamp = stamp_of(T0 + started)
+    return trajectory
+
+
+def write_session(path: Path, plans, trajectories, states, joint_names) -> None:
+    """A recorded session written by hand: the `plans` (PlanInfo) first, each trajectory received
+    10 ms after its stamp, each joint state (ns since T0, q) received 2 ms after its stamp."""
+    from sensor_msgs.msg import JointState
+
+    writer = BagWriter(path)
+    for name, msgtype in SESSION_TOPICS.items():
+        writer.add_topic(topic(name, msgtype))
+    for k, info in enumerate(plans):
+        writer.write("/rcm_planner/plan_info", serialize_message(info), T0 + k)
+    for trajectory in trajectories:
+        received = trajectory.header.stamp.sec * 1_000_000_000 + trajectory.header.stamp.nanosec
+        writer.write(
+            "/iiwa/active_trajectory", serialize_message(trajectory), received + 10_000_000
+        )
+    for since, q in states:
+        state = JointState(name=list(joint_names), position=list(q))
+        state.header.stamp = stamp_of(T0 + since)
+        writer.write("/joint_states", serialize_message(state), T0 + since + 2_000_000)
+    writer.close()

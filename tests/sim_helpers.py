@@ -48,7 +48,7 @@ def ros_value(value):
 
 STATE_NAMES = {
     getattr(TrajectoryStatus, name): name.lower()
-    for name in ("IDLE", "EXECUTING", "SUCCEEDED", "PREEMPTED", "REJECTED", "CANCELED")
+    for name in ("IDLE", "EXECUTING", "SUCCEEDED", "PREEMPTED", "REJECTED", "CANCELED", "ABORTED")
 }
 
 

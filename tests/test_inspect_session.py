@@ -11,19 +11,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import rclpy
-from bag_helpers import rcm, stamp_of, topic
-from builtin_interfaces.msg import Duration
+from bag_helpers import executed_trajectory, plan_info, rcm, write_session
 from conftest import Processes
 from rclpy.context import Context
-from rclpy.serialization import serialize_message
 from ros_helpers import spin_until
 from rosbags.highlevel import AnyReader
-from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from rcm_msgs.msg import PlanInfo, RcmConstraint
-from rcm_planner.bag import BagReader, BagWriter
+from rcm_planner.bag import BagReader
 from rcm_planner.bag.inspection import execution
 from rcm_planner.bag.sessions import Port
 from rcm_planner.client import RcmPlannerClient
@@ -256,62 +251,41 @@ def test_the_bag_holds_the_status_and_each_plan(session):
         assert plan.rcm.tolerance == PORT.tolerance
 
 
-def _plan_info(points: int, duration: float, crossing: float) -> PlanInfo:
-    info = PlanInfo(
-        problem="seed_strict", service="plan_insertion", planner="rrt", trajectory_points=points
-    )
-    info.duration, info.port_crossing_time = duration, crossing
-    info.phase_names, info.phase_starts = ["approach", "insertion"], [0.0, 0.5]
-    point = PORT.point
-    info.rcm = RcmConstraint(tolerance=0.004)
-    info.rcm.point.x, info.rcm.point.y, info.rcm.point.z = (float(v) for v in point)
-    return info
-
-
 def test_phases_from_a_bag_written_by_hand(tmp_path, capsys):
     """A trajectory of 5 points over 2 s started at 0.5 s whose plan crosses the port at 1.2 s:
     only the joint states from 1.7 s on are judged, against the plan's own tolerance."""
-    t0 = 1_700_000_000_000_000_000
-    writer = BagWriter(tmp_path / "run")
-    for name, msgtype in (
-        ("/joint_states", "sensor_msgs/msg/JointState"),
-        ("/iiwa/active_trajectory", "trajectory_msgs/msg/JointTrajectory"),
-        ("/rcm_planner/plan_info", "rcm_msgs/msg/PlanInfo"),
-    ):
-        writer.add_topic(topic(name, msgtype))
-    writer.write("/rcm_planner/plan_info", serialize_message(_plan_info(5, 2.0, 1.2)), t0)
-    writer.write("/rcm_planner/plan_info", serialize_message(_plan_info(6, 2.0, 0.1)), t0 + 1)
     q = PROBLEM.start
-    reference = JointTrajectory(
-        joint_names=list(JOINT_NAMES),
-        points=[
-            JointTrajectoryPoint(
-                positions=list(q), time_from_start=Duration(nanosec=500_000_000 * i)
-            )
-            for i in range(5)
-        ],
-    )
-    reference.header.stamp = stamp_of(t0 + 500_000_000)
-    writer.write("/iiwa/active_trajectory", serialize_message(reference), t0 + 510_000_000)
-    judged = []
+    states, judged = [], []
     for i in range(300):  # 100 Hz, never on a point; a further 0.1 mrad on joint 2 each step
         since = 5_000_000 + 10_000_000 * i  # ns
-        state = JointState(name=list(JOINT_NAMES), position=list(q + [0, 1e-4 * i, 0, 0, 0, 0, 0]))
-        state.header.stamp = stamp_of(t0 + since)
-        writer.write("/joint_states", serialize_message(state), t0 + since + 2_000_000)
+        states.append((since, q + [0, 1e-4 * i, 0, 0, 0, 0, 0]))
         if 1_700_000_000 <= since <= 2_500_000_000:
-            judged.append(rcm_error(state.position))
-    writer.close()
+            judged.append(rcm_error(states[-1][1]))
+    write_session(
+        tmp_path / "run",
+        [plan_info(5, 2.0, 1.2, PORT.point, 0.004), plan_info(6, 2.0, 0.1, PORT.point, 0.004)],
+        [executed_trajectory(500_000_000, np.arange(5) * 0.5, [q] * 5, JOINT_NAMES)],
+        states,
+        JOINT_NAMES,
+    )
     result = execution(BagReader(tmp_path / "run"), Port(PORT.point, PORT.tolerance))
     (executed,) = result.trajectories
     assert executed.plan.points == 5 and executed.plan.port_crossing_time == 1.2
     assert result.rcm_samples == len(judged) and result.rcm_max == pytest.approx(max(judged))
     assert result.tolerances == [0.004]
     assert result.tracking_max == pytest.approx(1e-4 * 249)  # at 2.495 s, the last one in it
-    assert rcm(["inspect", str(tmp_path / "run")]) == 0
+    # Every judged joint state is 7.7 to 11.2 mm off, beyond the plan's 4 mm: one run, exit 4.
+    assert min(judged) > 0.004
+    assert rcm(["inspect", str(tmp_path / "run")]) == 4
     out = capsys.readouterr().out
     assert "scene:     seed_strict (planner_node's problem" in out
     assert (
         "insertion" in out and "through the port 1.20-2.00 s" in out and "tolerance 4.00 mm" in out
     )
     assert "  rrt; phases approach 0.00, insertion 0.50 s;" in out
+    exceeded = [line for line in out.splitlines() if line.startswith("EXCEEDED")]
+    worst = max(judged) * 1e3
+    assert exceeded == [
+        f"EXCEEDED 1.205-1.995 s into trajectory 1 (insertion, rrt): RCM error max {worst:.3f} "
+        f"mm > tolerance 4.00 mm by {worst - 4:.3f} mm ({len(judged)} joint states)"
+    ]

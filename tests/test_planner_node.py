@@ -120,9 +120,8 @@ def test_bad_requests_get_codes_and_the_node_keeps_serving(planner):
     assert bad_normal.error_code == PlanPath.Response.INVALID_REQUEST
     assert "rcm.outward_normal" in bad_normal.message
     no_sim = client.plan(start=strict.start, goal=strict.goal, execute=True, seed=1)
-    assert (
-        no_sim.error_code == PlanPath.Response.EXECUTION_FAILED and "simulator" in no_sim.message
-    )
+    assert no_sim.error_code == PlanPath.Response.NO_JOINT_STATE, no_sim.message
+    assert "execute: true checks the start" in no_sim.message and "simulator" in no_sim.message
     good = client.plan(start=strict.start, goal=strict.goal, planner="rrt", seed=2)
     assert good.success, good.message
 

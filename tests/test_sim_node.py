@@ -12,7 +12,7 @@ from sim_helpers import LIMIT, NAMES, Q_SEED, Sim, stamp
 from std_msgs.msg import String
 
 from iiwa_needle_description import START_POSE, mjcf, named_pose, urdf_path
-from iiwa_sim.sim_node import PARAMETERS
+from iiwa_sim.settings import PARAMETERS
 from rcm_planner.core import load_problem
 
 
@@ -153,14 +153,19 @@ def test_position_command_preempts_and_moves_to_the_set_point(processes, ros_nod
         processes, ros_node, real_time_factor=0.0, publish_clock=True, initial_positions=initial
     )
     np.testing.assert_allclose(sim.states[0].position, initial, atol=1e-9)
-    slow = sim.next_id()
-    sim.send_trajectory([100.0], [-initial])
-    sim.status(slow, "executing")
-    target = initial + np.array([0.1, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
+    held = sim.next_id()
+    sim.send_trajectory([100.0], [initial])  # holds the arm where it is for 100 s
+    sim.status(held, "executing")
+    # A set point further than the start tolerance (0.01 rad) from the arm is a step: refused.
+    sim.send_command(initial + np.array([0.1, 0, 0, 0, 0, 0, 0]))
+    refused = sim.status(held + 1, "rejected")["reason"]
+    assert "position command is 0.1000 rad from the arm on iiwa_joint_1" in refused, refused
+    assert "start tolerance 0.01 rad" in refused
+    target = initial + np.array([0.008, -0.008, 0.008, 0.008, -0.008, 0.008, 0.008])
     sim.send_command(target)
-    assert sim.status(slow, "preempted")["reason"] == f"replaced by goal {slow + 1}"
-    sim.status(slow + 1, "executing")
-    done = sim.status(slow + 1, "succeeded")
+    assert sim.status(held, "preempted")["reason"] == f"replaced by goal {held + 2}"
+    sim.status(held + 2, "executing")
+    done = sim.status(held + 2, "succeeded")
     sim.wait_for(lambda: stamp(sim.states[-1]) >= done["stamp"], 10.0, "joint state after success")
     np.testing.assert_allclose(sim.position(), target, atol=1e-4)
 

@@ -104,11 +104,11 @@ def test_reference_is_the_piecewise_linear_interpolation_with_velocities_fed_for
             positions=[Q_SEED, Q_SEED + 0.1, Q_SEED + 0.5],
             velocities=velocities,
         ),
-        start=Q_SEED - 1.0,
+        start=Q_SEED,  # the arm: a first point at time 0 away from it is refused (supervision)
     )
     assert_samples(
         reference,
-        (-1.0, Q_SEED - 1.0, 0.0),  # before the start: holds the start position
+        (-1.0, Q_SEED, 0.0),  # before the start: holds the start position
         (0.0, Q_SEED, 0.0),
         (0.25, Q_SEED + 0.025, 0.05),
         (2.0, Q_SEED + 0.3, 0.1),
@@ -118,12 +118,12 @@ def test_reference_is_the_piecewise_linear_interpolation_with_velocities_fed_for
     assert reference.duration == 3.0
 
 
-def test_reference_enters_a_late_first_point_from_the_start_and_holds_the_last():
+def test_reference_enters_a_late_first_point_smoothly_from_the_start_and_holds_the_last():
     reference = Reference(check(times=(0.5, 1.5)), start=Q_SEED - 0.2)  # no velocities: slopes
     assert_samples(
         reference,
-        (0.0, Q_SEED - 0.2, 0.4),
-        (0.25, Q_SEED - 0.1, 0.4),
+        (0.0, Q_SEED - 0.2, 0.0),  # from rest: no velocity step
+        (0.25, Q_SEED - 0.1, 0.6),  # the cubic's middle: 1.5 x the mean speed
         (1.0, Q_SEED + 0.05, 0.1),
         (1.5, Q_SEED + 0.1, 0.0),
         (7.0, Q_SEED + 0.1, 0.0),

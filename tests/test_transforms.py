@@ -195,7 +195,8 @@ def test_inspect_reports_the_frames_and_bags_without_tf_still_open(tmp_path, cap
     from rcm_planner.bag.transforms import encode
 
     write_sample(tmp_path / "old")  # recorded before bags had transforms
-    assert rcm(["inspect", str(tmp_path / "old")]) == 0
+    # Its made-up joint states are far from any port: judged all along (no trajectory), EXCEEDED.
+    assert rcm(["inspect", str(tmp_path / "old")]) == 4
     assert "transforms: none (no /tf or /tf_static in this bag)" in capsys.readouterr().out
     old = Player(ros_node, BagReader(tmp_path / "old"))
     assert old.publishers and not old.latched - {"/robot_description"}

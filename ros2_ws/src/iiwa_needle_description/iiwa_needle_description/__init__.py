@@ -12,6 +12,7 @@ from .description import (
     problems_directory,
     share_directory,
     urdf_path,
+    velocity_limits,
 )
 from .problems import (
     Configuration,
@@ -33,6 +34,7 @@ __all__ = [
     "problems_directory",
     "share_directory",
     "urdf_path",
+    "velocity_limits",
     "Configuration",
     "ProblemError",
     "ProblemFile",

@@ -73,3 +73,14 @@ def named_pose(name: str) -> np.ndarray:
     if name not in poses:
         raise DescriptionError(f"unknown pose {name!r}; known: {', '.join(sorted(poses))}")
     return poses[name].copy()
+
+
+@lru_cache(maxsize=1)
+def velocity_limits() -> np.ndarray:
+    """Each joint's velocity limit [rad/s, JOINT_NAMES order], from the URDF."""
+    from xml.etree import ElementTree
+
+    joints = {j.get("name"): j for j in ElementTree.parse(urdf_path()).getroot().iter("joint")}
+    limits = np.array([float(joints[name].find("limit").get("velocity")) for name in JOINT_NAMES])
+    limits.setflags(write=False)
+    return limits

@@ -189,6 +189,17 @@ class Shape:
     def rgba(self) -> tuple[float, float, float, float]:
         return ROLE_RGBA[self.role]
 
+    def contains(self, point) -> bool:
+        """Whether `point` [m, base frame] is strictly inside the shape."""
+        if self.kind == "capsule":
+            along = self.b - self.a
+            s = float(np.clip((point - self.a) @ along / (along @ along), 0.0, 1.0))
+            return float(np.linalg.norm(point - self.a - s * along)) < self.radius
+        local = np.abs(self.rotation.T @ (np.asarray(point, dtype=float) - self.center))
+        if self.kind == "box":
+            return bool(np.all(local < self.half_extents))
+        return float(np.sum((local / self.half_extents) ** 2)) < 1.0
+
 
 def z_onto(direction: np.ndarray) -> np.ndarray:
     """A rotation taking the z axis onto `direction` (identity for a zero vector)."""

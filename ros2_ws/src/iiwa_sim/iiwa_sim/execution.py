@@ -3,8 +3,9 @@ rcm_msgs/action/ExecuteTrajectory at /iiwa/execute_trajectory and, where control
 (a full ROS 2 install), control_msgs/action/FollowJointTrajectory at /iiwa/follow_joint_trajectory.
 
 Every goal is validated (an invalid one ends at once with the reason), numbered like the topic
-goals, handed to the physics and followed to its end: feedback every FEEDBACK_PERIOD, a cancel
-request brings the arm to rest smoothly along the trajectory, a newer goal of any kind preempts it.
+goals, handed to the physics (whose supervisor may still refuse or stop it: iiwa_sim.supervision)
+and followed to its end: feedback every FEEDBACK_PERIOD, a cancel request brings the arm to rest
+smoothly along the trajectory, a newer goal of any kind preempts it.
 """
 
 from __future__ import annotations
@@ -20,18 +21,24 @@ from iiwa_needle_description import JOINT_NAMES
 from rcm_msgs.action import ExecuteTrajectory
 
 from .physics import GoalState, Snapshot
+from .supervision import Port, segment_distance
 from .trajectory import GoalError
 
 FEEDBACK_PERIOD = 0.1  # s
-CANCEL_DECELERATION = 2.0  # rad/s^2 of the fastest joint: the planner's acceleration limit
-TERMINAL = (GoalState.SUCCEEDED, GoalState.PREEMPTED, GoalState.CANCELED)
-
-
-def segment_distance(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance [m] of `point` from the segment a-b (the needle: the RCM error)."""
-    along = b - a
-    s = float(np.clip((point - a) @ along / max(along @ along, 1e-300), 0.0, 1.0))
-    return float(np.linalg.norm(point - (a + s * along)))
+TERMINAL = (
+    GoalState.SUCCEEDED,
+    GoalState.PREEMPTED,
+    GoalState.CANCELED,
+    GoalState.REJECTED,  # by the supervisor when the physics took it up
+    GoalState.ABORTED,
+)
+OUTCOMES = {
+    GoalState.SUCCEEDED: "succeeded",
+    GoalState.CANCELED: "canceled",
+    GoalState.PREEMPTED: "preempted",
+    GoalState.REJECTED: "invalid",
+    GoalState.ABORTED: "aborted",
+}
 
 
 class Outcomes:
@@ -76,9 +83,24 @@ class ExecuteTrajectoryMessages:
     }
 
     @staticmethod
-    def rcm_point(goal) -> np.ndarray | None:
-        if len(goal.rcm_point) == 0:
+    def port(goal) -> Port | None:
+        """The goal's own constraint (None: the planner's latched one)."""
+        if len(goal.rcm) == 0 or goal.rcm[0].tolerance == 0.0:
             return None
+        rcm = goal.rcm[0]
+        point = np.array([rcm.point.x, rcm.point.y, rcm.point.z])
+        if not (np.all(np.isfinite(point)) and math.isfinite(rcm.tolerance)):
+            raise GoalError(f"rcm: point and tolerance must be finite, got {point.tolist()}")
+        if rcm.tolerance < 0.0:
+            raise GoalError(f"rcm: tolerance must be > 0 m (0 = the default), not {rcm.tolerance}")
+        return Port(point, float(rcm.tolerance))
+
+    @classmethod
+    def rcm_point(cls, goal) -> np.ndarray | None:
+        """The port of the feedback's RCM error: rcm_point, else the goal's constraint's."""
+        if len(goal.rcm_point) == 0:
+            port = cls.port(goal)
+            return None if port is None else port.point
         point = np.array([goal.rcm_point[0].x, goal.rcm_point[0].y, goal.rcm_point[0].z])
         if not np.all(np.isfinite(point)):
             raise GoalError(f"rcm_point must be finite, got {point.tolist()}")
@@ -133,13 +155,13 @@ class ExecutionServer:
         goal_id = node.next_goal_id()
         try:
             trajectory = node.validate_trajectory(request.trajectory)
-            point = messages.rcm_point(request)
+            point, port = messages.rcm_point(request), messages.port(request)
         except GoalError as error:
             node.reject(goal_id, f"{messages.name} goal", error)
             goal_handle.abort()
             return messages.result("invalid", str(error), goal_id, node.latest())
         self._outcomes.watch(goal_id)
-        node.submit(goal_id, trajectory, request.trajectory)
+        node.submit(goal_id, trajectory, request.trajectory, port)
         end = self._follow(goal_handle, goal_id, point)
         if end is None:
             goal_handle.abort()
@@ -147,11 +169,7 @@ class ExecutionServer:
                 "aborted", "the simulator stopped before the end", goal_id, node.latest()
             )
         state, reason, snapshot = end
-        outcome = {
-            GoalState.SUCCEEDED: "succeeded",
-            GoalState.CANCELED: "canceled",
-            GoalState.PREEMPTED: "preempted",
-        }[state]
+        outcome = OUTCOMES[state]
         {"succeeded": goal_handle.succeed, "canceled": goal_handle.canceled}.get(
             outcome, goal_handle.abort
         )()
@@ -167,7 +185,7 @@ class ExecutionServer:
             if not node.running:
                 return None
             if goal_handle.is_cancel_requested and not canceling:
-                node.physics.cancel(goal_id, CANCEL_DECELERATION)
+                node.physics.cancel(goal_id, node.physics.supervisor.limits.deceleration)
                 canceling = True
             snapshot = node.latest()
             if snapshot.goal_id == goal_id:
@@ -191,12 +209,17 @@ def follow_joint_trajectory_messages():
             "invalid": FollowJointTrajectory.Result.INVALID_GOAL,
             "preempted": FollowJointTrajectory.Result.SUCCESSFUL,  # aborted; the string says why
             "canceled": FollowJointTrajectory.Result.SUCCESSFUL,
-            "aborted": FollowJointTrajectory.Result.SUCCESSFUL,
+            # stopped by the supervisor (watchdog, path or goal time tolerance), as JTC reports it
+            "aborted": FollowJointTrajectory.Result.PATH_TOLERANCE_VIOLATED,
         }
 
         @staticmethod
         def rcm_point(goal):
             return None
+
+        @staticmethod
+        def port(goal):
+            return None  # the planner's latched constraint
 
         @staticmethod
         def feedback(goal_id: int, snapshot: Snapshot, point):

@@ -21,7 +21,8 @@ import numpy as np
 
 from iiwa_needle_description import JOINT_NAMES, mjcf
 
-from .trajectory import Reference, Stopping, Trajectory
+from .supervision import Port, Supervisor, Violation, mm, segment_distance
+from .trajectory import GoalError, Reference, Stopping, Trajectory
 
 GOAL_TOLERANCE = 1e-4  # rad: every joint this close to the reference's end = the goal is done
 MAX_LAG = 0.5  # s: the physics catches up after shorter stalls, skips longer ones (suspend)
@@ -37,6 +38,7 @@ class GoalState(IntEnum):
     PREEMPTED = 3
     REJECTED = 4
     CANCELED = 5
+    ABORTED = 6
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class Goal:
     id: int
     target: Trajectory | np.ndarray  # a trajectory, or the positions of a position command
     start: float | None  # sim time [s] to start at; None = when the physics takes it up
+    port: Port | None = None  # the RCM its watchdog keeps; None: no constraint known
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,7 @@ class Physics:
         on_state,
         on_status,
         logger,
+        supervisor: Supervisor,
     ):
         self.model, self.data = model, mujoco.MjData(model)
         joints = [model.joint(name).id for name in JOINT_NAMES]
@@ -95,9 +99,14 @@ class Physics:
         self._on_state, self._on_status, self._log = on_state, on_status, logger
         # Owned by the physics thread: the reference it tracks, since when, and for which goal.
         self._reference, self._reference_start, self._goal_id = Reference.hold(q0), 0.0, None
-        self._lock = threading.Lock()  # goals and cancellations not yet taken up
+        self.supervisor = supervisor
+        # The current goal's port and the first configuration of its reference that leaves it.
+        self._port: Port | None = None
+        self._violation: Violation | None = None
+        self._lock = threading.Lock()  # goals, cancellations and stops not yet taken up
         self._pending: list[Goal] = []
         self._cancel: dict[int, float] = {}  # goal id -> deceleration [rad/s^2]
+        self._halt: str | None = None  # why the current goal, whatever it is, is to stop
         self.failed = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="physics")
@@ -131,6 +140,11 @@ class Physics:
         with self._lock:
             self._cancel[goal_id] = deceleration
 
+    def halt(self, why: str) -> None:
+        """Bring whatever goal runs to rest along its trajectory; it ends ABORTED with `why`."""
+        with self._lock:
+            self._halt = why
+
     def _run(self) -> None:
         try:
             self._simulate()
@@ -152,11 +166,14 @@ class Physics:
             q_ref, v_ref = self._reference.sample(data.time - self._reference_start)
             data.ctrl[self._actuators] = q_ref + self._feed_forward * v_ref
             mujoco.mj_step(model, data)
+            self._watch_prediction(data.time - self._reference_start, v_ref)
             self._check_goal()
             if step % self.publish_every == 0:
                 # mj_step placed the sites before integrating: place them at the new positions.
                 mujoco.mj_kinematics(model, data)
-                self._on_state(self.snapshot())
+                snapshot = self.snapshot()
+                self._watch_measured(snapshot)
+                self._on_state(snapshot)
             # real_time_factor 0: no sleep; mj_step releases the GIL, so the executor still runs.
             if self.real_time_factor > 0.0:
                 self.wall_start = self._pace(self.wall_start)
@@ -196,67 +213,132 @@ class Physics:
         with self._lock:
             goals, self._pending = self._pending, []
             cancels, self._cancel = self._cancel, {}
+            halt, self._halt = self._halt, None
         for goal in goals:
             self._start_goal(goal)
         if self._goal_id in cancels:
             self._start_stopping(cancels[self._goal_id])
+        if halt is not None:
+            self._abort(halt)
 
     def _start_goal(self, goal: Goal) -> None:
-        now = self.data.time
-        commanded = self._reference.sample(now - self._reference_start)[0]
-        if isinstance(goal.target, Trajectory):
-            reference = Reference(goal.target, commanded)
-            start = now if goal.start is None else max(now, goal.start)
-            points = len(goal.target.times)
-            what = (
-                f"trajectory of {points} point{'s' * (points != 1)} over "
-                f"{reference.duration:.6g} s "
-                f"from sim time {start:.6f} s"
-            )
-            self._log.info(f"goal {goal.id}: {what}")
-            if start - now > FAR_AHEAD:
-                self._log.warning(
-                    f"goal {goal.id} starts in {start - now:.3g} s: is its "
-                    "header.stamp in the "
-                    "simulator's clock?"
+        """Take a goal up, after the supervisor admitted it (a refused one changes nothing)."""
+        now, measured = self.data.time, self.data.qpos[self._qpos].copy()
+        commanded = self._reference.sample(now - self._reference_start)
+        violation = None
+        try:
+            if isinstance(goal.target, Trajectory):
+                reference, violation = self.supervisor.admit(
+                    goal.target, measured, commanded, goal.port
                 )
-        else:  # may stream at a high rate: no log
-            reference, start, what = Reference.hold(goal.target), now, "position command"
+            else:
+                self.supervisor.admit_positions(goal.target, measured, goal.port)
+                reference = Reference.hold(goal.target)
+        except GoalError as error:
+            self._on_status(goal.id, GoalState.REJECTED, str(error), now)
+            return
+        start = now if goal.start is None else max(now, goal.start)
+        trajectory = isinstance(goal.target, Trajectory)
+        what = self._describe(goal, reference, start) if trajectory else "position command"
         if self._goal_id is not None:
             self._on_status(self._goal_id, GoalState.PREEMPTED, f"replaced by goal {goal.id}", now)
         self._reference, self._reference_start, self._goal_id = reference, start, goal.id
+        self._port, self._violation = goal.port, violation
         self._on_status(goal.id, GoalState.EXECUTING, what, start)
 
-    def _start_stopping(self, deceleration: float) -> None:
+    def _describe(self, goal: Goal, reference: Reference, start: float) -> str:
+        """A trajectory goal's start, as logged and as its status says."""
+        points = len(goal.target.times)
+        what = (
+            f"trajectory of {points} point{'s' * (points != 1)} over {reference.duration:.6g} s "
+            f"from sim time {start:.6f} s"
+        )
+        self._log.info(f"goal {goal.id}: {what}")
+        if start - self.data.time > FAR_AHEAD:
+            self._log.warning(
+                f"goal {goal.id} starts in {start - self.data.time:.3g} s: is its header.stamp "
+                "in the simulator's clock?"
+            )
+        return what
+
+    def _start_stopping(self, deceleration: float, why: str = "") -> None:
         elapsed = self.data.time - self._reference_start
-        self._reference = Stopping(self._reference, max(0.0, elapsed), deceleration)
+        self._reference = Stopping(self._reference, max(0.0, elapsed), deceleration, why)
         self._log.info(
-            f"goal {self._goal_id}: canceled {elapsed:.3f} s in; stopping within "
+            f"goal {self._goal_id}: {why or 'canceled'} {elapsed:.3f} s in; stopping within "
             f"{self._reference.duration - elapsed:.3f} s along the trajectory"
         )
 
+    def _abort(self, why: str) -> None:
+        """Stop the current goal (once) at the supervisor's deceleration; it ends ABORTED."""
+        if self._goal_id is not None and not isinstance(self._reference, Stopping):
+            self._start_stopping(self.supervisor.limits.deceleration, why)
+
+    def _watch_prediction(self, since: float, v_ref: np.ndarray) -> None:
+        """Stop now if a stop begun one step later would end past the first configuration that
+        leaves the port."""
+        violation = self._violation
+        if violation is None or isinstance(self._reference, Stopping):
+            return
+        speed = float(np.abs(v_ref).max())
+        halted = since + self.supervisor.stopping_time(speed) + 2.0 * self.model.opt.timestep
+        if halted >= violation.time:
+            self._abort(
+                f"RCM watchdog: at {violation.time:.3f} s the trajectory would take the port "
+                f"{mm(violation.error)} from the needle (tolerance {mm(self._port.tolerance)})"
+            )
+
+    def _watch_measured(self, snapshot: Snapshot) -> None:
+        """The measured needle against its port, and the joints against the reference."""
+        if self._goal_id is None or isinstance(self._reference, Stopping):
+            return
+        port = self._port
+        if port is not None:
+            error = self.supervisor.watch.excess(snapshot.tool_base, snapshot.tip, port)
+            if error is not None:
+                self._abort(
+                    f"RCM watchdog: measured RCM error {mm(error)} beyond the tolerance "
+                    f"{mm(port.tolerance)}"
+                )
+                return
+        off = np.abs(snapshot.positions - snapshot.commanded)
+        j, tolerance = int(np.argmax(off)), self.supervisor.limits.path_tolerance
+        if tolerance > 0.0 and off[j] > tolerance:
+            self._abort(
+                f"path tolerance: {JOINT_NAMES[j]} {off[j]:.4f} rad from the reference "
+                f"(path_tolerance {tolerance:g} rad)"
+            )
+
     def _check_goal(self) -> None:
-        if (
-            self._goal_id is None
-            or self.data.time - self._reference_start < self._reference.duration
-        ):
+        since = self.data.time - self._reference_start
+        if self._goal_id is None or since < self._reference.duration:
             return
         error = np.abs(self.data.qpos[self._qpos] - self._reference.final).max()
-        if error > GOAL_TOLERANCE:
+        late = since - self._reference.duration > self.supervisor.limits.goal_time_tolerance
+        if error > GOAL_TOLERANCE and not late:
             return
-        if isinstance(self._reference, Stopping):
-            state, reason = (
-                GoalState.CANCELED,
-                (
-                    f"stopped {self._reference.halted_at:.3f} s "
-                    "into the trajectory "
-                    f"of {self._reference.planned_duration:.3f} s"
-                ),
-            )
-        else:
-            state, reason = (
-                GoalState.SUCCEEDED,
-                f"reached the last point, max joint error {error:.1e} rad",
-            )
-        self._on_status(self._goal_id, state, reason, self.data.time)
+        self._on_status(self._goal_id, *self._ending(error), self.data.time)
         self._goal_id = None
+
+    def _ending(self, error: float) -> tuple[GoalState, str]:
+        reference = self._reference
+        if error > GOAL_TOLERANCE:
+            return GoalState.ABORTED, (
+                f"goal time tolerance: {error:.1e} rad from the last point "
+                f"{self.supervisor.limits.goal_time_tolerance:g} s after the end"
+            )
+        if not isinstance(reference, Stopping):
+            return GoalState.SUCCEEDED, f"reached the last point, max joint error {error:.1e} rad"
+        where = (
+            f"stopped {reference.halted_at:.3f} s into the trajectory of "
+            f"{reference.planned_duration:.3f} s"
+        )
+        if not reference.why:
+            return GoalState.CANCELED, where
+        return GoalState.ABORTED, f"{reference.why}; {where}{self._rcm_error_now()}"
+
+    def _rcm_error_now(self) -> str:
+        if self._port is None:
+            return ""
+        base, tip = self.supervisor.watch.tool(self.data.qpos[self._qpos])
+        return f", measured RCM error {mm(segment_distance(self._port.point, base, tip))}"

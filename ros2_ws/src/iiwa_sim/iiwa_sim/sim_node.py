@@ -61,27 +61,17 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
-from iiwa_needle_description import (
-    JOINT_NAMES,
-    START_POSE,
-    DescriptionError,
-    load_scene,
-    mjcf,
-    named_pose,
-    urdf_path,
-)
-from rcm_msgs.msg import TrajectoryStatus
+from iiwa_needle_description import JOINT_NAMES, DescriptionError, mjcf, urdf_path
+from rcm_msgs.msg import RcmConstraint, TrajectoryStatus
 from rcm_node_tools import (
     SPIN_TIMEOUT,
     AlreadyRunning,
@@ -91,6 +81,7 @@ from rcm_node_tools import (
 )
 from rcm_node_tools.qos import LATCHED
 
+from . import settings
 from .execution import (
     ExecuteTrajectoryMessages,
     ExecutionServer,
@@ -98,27 +89,10 @@ from .execution import (
     follow_joint_trajectory_messages,
 )
 from .physics import Goal, GoalState, Physics, Snapshot
+from .stop_service import StopService
+from .supervision import Port, PortWatch, Supervisor
 from .trajectory import GoalError, Trajectory, check_positions, check_trajectory
 from .transforms import TF2_INSTALLED, LiveTransforms
-
-PARAMETERS = {  # name: (default, description); a type instead of a default: unset unless given
-    "physics_rate": (1000.0, "physics steps per second of sim time [Hz]"),
-    "publish_rate": (100.0, "joint states (and clock messages) per second of sim time [Hz]"),
-    "initial_pose": (
-        START_POSE,
-        "named pose at start-up (iiwa_needle_description config/poses.yaml)",
-    ),
-    "initial_positions": (
-        Parameter.Type.DOUBLE_ARRAY,
-        "joint positions at start-up, iiwa_joint_1..7 [rad] (instead of initial_pose)",
-    ),
-    "real_time_factor": (1.0, "sim time per wall-clock time; 0 = as fast as possible"),
-    "publish_clock": (False, "publish /clock and stamp joint states with sim time"),
-    "problem": (
-        "",
-        "problem (name or YAML path) whose obstacles are drawn as static shapes; empty = none",
-    ),
-}
 
 
 def sim_time_msg(seconds: float) -> Time:
@@ -126,20 +100,13 @@ def sim_time_msg(seconds: float) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def _publish_every(physics_rate: float, publish_rate: float, logger) -> int:
-    if not (math.isfinite(physics_rate) and physics_rate > 0.0):
-        raise ValueError(f"physics_rate must be a positive rate in Hz, not {physics_rate}")
-    if not 0.0 < publish_rate <= physics_rate:
-        raise ValueError(
-            f"publish_rate must be in (0, physics_rate = {physics_rate}] Hz, not {publish_rate}"
-        )
-    steps = max(1, round(physics_rate / publish_rate))
-    if not math.isclose(steps * publish_rate, physics_rate, rel_tol=1e-9):
-        logger.warning(
-            f"publish_rate {publish_rate} Hz is not physics_rate / an integer: publishing every "
-            f"{steps} steps ({physics_rate / steps:.6g} Hz)"
-        )
-    return steps
+def port_of(msg: RcmConstraint) -> Port | None:
+    """The watchdog's port of a constraint message; None for tolerance 0 ("the default") or a
+    malformed one."""
+    point = np.array([msg.point.x, msg.point.y, msg.point.z])
+    if not (msg.tolerance > 0.0 and math.isfinite(msg.tolerance) and np.all(np.isfinite(point))):
+        return None
+    return Port(point, float(msg.tolerance))
 
 
 class SimNode(Node):
@@ -147,26 +114,31 @@ class SimNode(Node):
         super().__init__("sim_node")
         joined = time.monotonic()
         self._domain_lock = claim_domain("simulator")
-        value = self._declare_parameters()
+        value = settings.declare(self)
         self._rtf, self._publish_clock = value["real_time_factor"], value["publish_clock"]
         if not (math.isfinite(self._rtf) and self._rtf >= 0.0):
             raise ValueError(
                 f"real_time_factor must be >= 0 (0 = as fast as possible), not {self._rtf}"
             )
-        publish_every = _publish_every(
+        publish_every = settings.publish_every(
             value["physics_rate"], value["publish_rate"], self.get_logger()
         )
         spec = mjcf.build_spec(urdf_path(), timestep=1.0 / value["physics_rate"])
-        mjcf.add_shapes(spec, self._load_scene(value["problem"]))  # world geoms: ids unchanged
+        shapes = settings.scene(value["problem"], self.get_logger())
+        mjcf.add_shapes(spec, shapes)  # world geoms: ids unchanged
+        model = spec.compile()
+        body = next((shape for shape in shapes if shape.role == "patient"), None)
         self.physics = Physics(
-            spec.compile(),
-            self._initial_positions(value["initial_pose"], value["initial_positions"], spec),
+            model,
+            settings.initial_positions(value["initial_pose"], value["initial_positions"], spec),
             publish_every=publish_every,
             real_time_factor=self._rtf,
             on_state=self._on_state,
             on_status=self._on_status,
             logger=self.get_logger(),
+            supervisor=Supervisor(settings.limits(value), PortWatch(model, body)),
         )
+        self._latched_port: Port | None = None  # the planner's /rcm_planner/rcm_constraint
         self._latest: Snapshot = self.physics.snapshot()
         self._goal_ids, self._ids_lock = itertools.count(1), threading.Lock()
         self._submitted: dict[int, JointTrajectory] = {}  # trajectory goals not yet started
@@ -180,41 +152,6 @@ class SimNode(Node):
             f"{'on' if self._publish_clock else 'off'}, /tf {'on' if self._tf else 'off'}, "
             f"actions: {', '.join(server.name for server in self._servers)}"
         )
-
-    def _declare_parameters(self) -> dict:
-        values = {}
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(
-                name, default, ParameterDescriptor(description=description, read_only=True)
-            )
-            try:
-                values[name] = self.get_parameter(name).value
-            except ParameterUninitializedException:
-                values[name] = None
-        return values
-
-    def _initial_positions(self, pose: str, positions, spec) -> np.ndarray:
-        if positions is None:
-            try:
-                positions = named_pose(pose)
-            except DescriptionError as error:
-                raise ValueError(f"initial_pose: {error}") from None
-        ranges = np.array([spec.joint(name).range for name in JOINT_NAMES])
-        return check_positions(positions, ranges[:, 0], ranges[:, 1], "initial_positions")
-
-    def _load_scene(self, problem: str) -> tuple:
-        if not problem:
-            return ()
-        try:
-            shapes = load_scene(problem)
-        except (DescriptionError, FileNotFoundError) as error:
-            # One line (YAML parser messages span several), naming the parameter; main reports it.
-            raise ValueError(f"problem: {' '.join(str(error).split())}") from None
-        if shapes:
-            self.get_logger().info(f"scene: {', '.join(s.name for s in shapes)} from {problem}")
-        else:
-            self.get_logger().warning(f"scene: no obstacles in {problem}")
-        return shapes
 
     def _create_interfaces(self) -> None:
         self._joint_state_pub = self.create_publisher(JointState, "/joint_states", 10)
@@ -239,11 +176,15 @@ class SimNode(Node):
         self.create_subscription(
             Float64MultiArray, "/iiwa/joint_position_command", self._on_position_command, 10
         )
+        self.create_subscription(
+            RcmConstraint, "/rcm_planner/rcm_constraint", self._on_constraint, LATCHED
+        )
         self._outcomes = Outcomes()
         kinds = [ExecuteTrajectoryMessages, follow_joint_trajectory_messages()]
         self._servers = [
             ExecutionServer(self, messages, self._outcomes) for messages in kinds if messages
         ]
+        StopService(self)
 
     def destroy_node(self) -> None:
         for server in self._servers:
@@ -271,15 +212,24 @@ class SimNode(Node):
             self.physics.upper,
         )
 
-    def submit(self, goal_id: int, trajectory: Trajectory, msg: JointTrajectory) -> None:
-        """Hand a validated trajectory goal to the physics."""
+    def submit(
+        self, goal_id: int, trajectory: Trajectory, msg: JointTrajectory, port: Port | None = None
+    ) -> None:
+        """Hand a validated trajectory goal to the physics (port: the goal's own constraint, else
+        the planner's latched one)."""
         with self._ids_lock:
             self._submitted[goal_id] = msg
-        self.physics.submit(Goal(goal_id, trajectory, self.start_time(msg.header.stamp)))
+        start = self.start_time(msg.header.stamp)
+        self.physics.submit(Goal(goal_id, trajectory, start, port or self._latched_port))
 
     def reject(self, goal_id: int, what: str, error: GoalError) -> None:
         self.get_logger().warning(f"rejected {what} (goal {goal_id}): {error}")
         self._publish_status(goal_id, GoalState.REJECTED, str(error), self.physics.time)
+
+    def _on_constraint(self, msg: RcmConstraint) -> None:
+        port = port_of(msg)
+        if port is not None:
+            self._latched_port = port
 
     def start_time(self, stamp: Time) -> float | None:
         """The sim time a trajectory stamped `stamp` starts at; None = when taken up."""
@@ -323,7 +273,7 @@ class SimNode(Node):
         except GoalError as error:
             self.reject(goal_id, "position command", error)
             return
-        self.physics.submit(Goal(goal_id, q, None))
+        self.physics.submit(Goal(goal_id, q, None, self._latched_port))
 
     # --- physics thread --------------------------------------------------------------------------
 
@@ -344,6 +294,10 @@ class SimNode(Node):
             self._tf.publish(snapshot.positions, stamp)
 
     def _on_status(self, goal_id: int, state: GoalState, reason: str, sim_time: float) -> None:
+        if state in (GoalState.REJECTED, GoalState.ABORTED):  # the supervisor's refusals
+            self.get_logger().warning(f"goal {goal_id} {state.name.lower()}: {reason}")
+            with self._ids_lock:
+                self._submitted.pop(goal_id, None)
         self._publish_status(goal_id, state, reason, sim_time)
         if state == GoalState.EXECUTING:
             with self._ids_lock:

@@ -123,30 +123,63 @@ def _field(
     return np.array(values)
 
 
+class Entry:
+    """The way into a trajectory whose first point is after time 0: a cubic from the position and
+    velocity commanded when it was taken up to the first point (at rest there, or at its given
+    velocity) in that time, so that neither position nor velocity steps."""
+
+    def __init__(self, q0, v0, q1, v1, duration: float):
+        self.q0, self.v0, self.q1, self.v1 = (np.asarray(v, dtype=float) for v in (q0, v0, q1, v1))
+        self.duration = float(duration)
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Cubic Hermite interpolation: (position [rad], velocity [rad/s]) at t in [0, T]."""
+        T, s = self.duration, t / self.duration
+        rise = 3 * s**2 - 2 * s**3  # from q0 to q1; the velocity terms below vanish at both ends
+        q = self.q0 + rise * (self.q1 - self.q0)
+        q = q + T * ((s**3 - 2 * s**2 + s) * self.v0 + (s**3 - s**2) * self.v1)
+        slope = (6 * s - 6 * s**2) / T
+        v = slope * (self.q1 - self.q0)
+        v = v + (3 * s**2 - 4 * s + 1) * self.v0 + (3 * s**2 - 2 * s) * self.v1
+        return q, v
+
+    def peak_velocity(self) -> np.ndarray:
+        """Per joint, the largest |velocity| [rad/s] on the way (densely sampled)."""
+        return np.max([np.abs(self.sample(t)[1]) for t in np.linspace(0.0, self.duration, 65)], 0)
+
+    def peak_acceleration(self) -> np.ndarray:
+        """Per joint, the largest |acceleration| [rad/s^2]: a cubic's is linear in time, so at
+        either end."""
+        T, delta = self.duration, self.q1 - self.q0
+        start = (6 * delta - T * (4 * self.v0 + 2 * self.v1)) / T**2
+        end = (-6 * delta + T * (2 * self.v0 + 4 * self.v1)) / T**2
+        return np.maximum(np.abs(start), np.abs(end))
+
+
 class Reference:
     """What the servo tracks: positions and feed-forward velocities as functions of the time since
     the goal's start. Before the start it holds `start`; after the last point it holds the last
     point.
 
-    A trajectory whose first point is after time 0 is entered by a straight segment from `start`
-    (the position commanded when it was received). The feed-forward velocity is the linear
-    interpolation of the given velocities, or each segment's slope where none are given (no
-    velocities, or the segment from `start`).
+    A trajectory whose first point is after time 0 is entered smoothly (Entry) from `start` and
+    `start_velocity` (what was commanded when it was taken up). Between points the position is
+    linear; the feed-forward velocity is the linear interpolation of the given velocities, or each
+    segment's slope where none are given.
     """
 
-    def __init__(self, trajectory: Trajectory, start: np.ndarray):
+    def __init__(self, trajectory: Trajectory, start: np.ndarray, start_velocity=None):
         times, positions = trajectory.times, trajectory.positions
         if trajectory.velocities is None:
             slopes = np.diff(positions, axis=0) / np.diff(times)[:, None]
             v0, v1 = slopes, slopes
         else:
             v0, v1 = trajectory.velocities[:-1], trajectory.velocities[1:]
-        if times[0] > 0.0:
-            slope = (positions[0] - start) / times[0]
-            times = np.concatenate([[0.0], times])
-            positions = np.vstack([start, positions])
-            v0, v1 = np.vstack([slope, v0]), np.vstack([slope, v1])
         self.start = np.array(start, dtype=float)
+        self.entry = None
+        if times[0] > 0.0:
+            arrive = np.zeros(7) if trajectory.velocities is None else trajectory.velocities[0]
+            depart = np.zeros(7) if start_velocity is None else start_velocity
+            self.entry = Entry(self.start, depart, positions[0], arrive, times[0])
         self.times, self.positions, self._v0, self._v1 = times, positions, v0, v1
 
     @classmethod
@@ -168,10 +201,27 @@ class Reference:
             return self.start, np.zeros_like(self.start)
         if t >= self.times[-1]:
             return self.positions[-1], np.zeros_like(self.start)
+        if t < self.times[0]:
+            return self.entry.sample(t)
         i = int(np.searchsorted(self.times, t, side="right")) - 1
         a = (t - self.times[i]) / (self.times[i + 1] - self.times[i])
         q = self.positions[i] + a * (self.positions[i + 1] - self.positions[i])
         return q, self._v0[i] + a * (self._v1[i] - self._v0[i])
+
+    def path_samples(self, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+        """(times [s], positions [rad]) along the whole reference, at most `spacing` rad apart on
+        every joint (the entry by its peak speed): what a check of the path looks at."""
+        times = [np.zeros(1)] if self.entry is None else [self._entry_times(spacing)]
+        steps = np.abs(np.diff(self.positions, axis=0)).max(axis=1) if len(self.times) > 1 else []
+        for i, step in enumerate(steps):
+            count = max(1, int(np.ceil(step / spacing)))
+            times.append(np.linspace(self.times[i], self.times[i + 1], count + 1)[1:])
+        times = np.concatenate([*times, self.times[-1:]])
+        return times, np.array([self.sample(t)[0] for t in times])
+
+    def _entry_times(self, spacing: float) -> np.ndarray:
+        travel = float(self.entry.peak_velocity().max()) * self.entry.duration
+        return np.linspace(0.0, self.entry.duration, max(1, int(np.ceil(travel / spacing))) + 1)
 
 
 class Stopping:
@@ -181,8 +231,9 @@ class Stopping:
     the trajectory it was following (which the planner certified) and stops where tau ends, at + T
     / 2."""
 
-    def __init__(self, reference: Reference, at: float, deceleration: float):
-        self._reference, self.stopped_at = reference, min(at, reference.duration)
+    def __init__(self, reference: Reference, at: float, deceleration: float, why: str = ""):
+        """why: the reason of a stop the controller decided (an abort); empty for a cancel."""
+        self._reference, self.stopped_at, self.why = reference, min(at, reference.duration), why
         speed = float(np.abs(reference.sample(self.stopped_at)[1]).max())
         self._braking = max(speed / deceleration, 1e-3)
         self.planned_duration = reference.duration

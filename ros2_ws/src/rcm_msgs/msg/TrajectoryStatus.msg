@@ -9,6 +9,8 @@ uint8 SUCCEEDED=2   # its reference reached the last point and every joint is wi
 uint8 PREEMPTED=3   # a newer goal replaced it first
 uint8 REJECTED=4    # invalid (reason says why): nothing moved, the current goal carries on
 uint8 CANCELED=5    # canceled: the arm stopped smoothly along the trajectory (reason says where)
+uint8 ABORTED=6     # stopped by the controller before the end (RCM watchdog, path or goal time
+                    # tolerance, /iiwa/stop): the arm at rest along the trajectory; reason says why
 
 builtin_interfaces/Time stamp   # simulation time of the change
 uint32 goal_id

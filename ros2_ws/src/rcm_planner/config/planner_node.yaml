@@ -16,6 +16,9 @@ planner_node:
     # m: plans keep the RCM error this far inside the tolerance (when start and goal allow), so that
     # the simulator's tracking error (about 0.25 mm at the tool, measured) keeps the executed motion within it.
     execution_margin: 0.0005
+    # rad per joint: execute: true moves only a plan that starts this close to the measured arm
+    # (as MoveIt's allowed_start_tolerance; the simulator's own start_tolerance is the same).
+    start_tolerance: 0.01
     # /rcm_planner/plan_insertion: defaults of approach_distance / insertion_depth (requests with 0),
     # the tip's speed and acceleration along the insertion axis, and the spacing of its IK solutions.
     approach_distance: 0.05         # m

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from .core import PLANNER_NAMES
+from .core import PLANNER_NAMES, ErrorCode
 
 
 class AngleError(ValueError):
@@ -37,7 +37,12 @@ def _print_plan(response) -> None:
             print(f"  phase {name:<10}{start:10.2f} s")
 
 
-def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
+STOP_SERVICE = "/iiwa/stop"
+
+
+def _with_client(
+    command: str, wait: float, send, show=_print_plan, needs_planner: bool = True
+) -> int:
     """Run send(client) against the running planner_node; show (print) and map the outcome to an
     exit code. SIGINT (Ctrl-C) and SIGTERM stop it at once, also as a background job (which
     inherits SIGINT ignored): exit 128 + the signal's number, no traceback."""
@@ -53,11 +58,12 @@ def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
         signal.signal(signum, stop)
     try:
         # At once, before the ROS imports and discovery (a wait for nothing took 11 s in silence).
-        print(
-            f"rcm {command}: waiting for the planner (up to {wait:g} s; Ctrl-C to stop)",
-            file=sys.stderr,
-            flush=True,
-        )
+        if needs_planner:
+            print(
+                f"rcm {command}: waiting for the planner (up to {wait:g} s; Ctrl-C to stop)",
+                file=sys.stderr,
+                flush=True,
+            )
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
@@ -67,7 +73,10 @@ def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         client = RcmPlannerClient(f"rcm_{command}_cli")
         try:
-            return _served(command, client, wait, send, show)
+            return _served(command, client, wait if needs_planner else None, send, show)
+        except KeyboardInterrupt:
+            _stop_the_arm(command, client)
+            raise
         finally:
             client.destroy()
             rclpy.try_shutdown()
@@ -76,8 +85,35 @@ def _with_client(command: str, wait: float, send, show=_print_plan) -> int:
         return 128 + (stopped[0] if stopped else signal.SIGINT)
 
 
-def _served(command: str, client, wait: float, send, show) -> int:
-    if not client.wait_for_server(wait):
+def _stop_the_arm(command: str, client) -> None:
+    """After a signal: cancel this command's execution, if one runs, and say where the arm
+    stopped once it is at rest."""
+    outcome = client.stop_execution()
+    if outcome is not None:
+        where = ", ".join(f"{q:.4f}" for q in outcome.final_positions)
+        print(
+            f"rcm {command}: execution canceled ({outcome.code.name}: {outcome.message}); the arm "
+            f"is at rest at [{where}] rad",
+            file=sys.stderr,
+        )
+
+
+def _executed(client, response):
+    """A plan the command executes itself (so that Ctrl-C cancels its goal): the response
+    with the execution's outcome in its message."""
+    if not response.success:
+        return response
+    print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
+    outcome = client.execute(response.trajectory)
+    response.msg.message += f"; {outcome.describe()}"
+    if not outcome.succeeded:
+        response.msg.success, response.msg.error_code = False, int(ErrorCode.EXECUTION_FAILED)
+    return response
+
+
+def _served(command: str, client, wait: float | None, send, show) -> int:
+    """wait: s for the planner's services (None: the command needs none)."""
+    if wait is not None and not client.wait_for_server(wait):
         print(
             f"rcm {command}: error: the planner's services are not available after {wait:g} s "
             "(start the planner: rcm bringup, or ros2 run rcm_planner planner_node)",
@@ -125,13 +161,19 @@ def plan_command(args) -> int:
         "start": _angles(args.start, args.start_deg, "start"),
         "planner": args.planner,
         "seed": args.seed,
-        "execute": args.execute,
         "time_limit": args.time_limit,
         "max_iterations": args.max_iterations,
         "step_size": args.step_size,
         "goal_tolerance": args.goal_tolerance,
     }
-    return _with_client("plan", args.wait, lambda client: client.plan(**request))
+    return _with_client("plan", args.wait, _sender(args.execute, "plan", request))
+
+
+def _sender(execute: bool, call: str, request: dict):
+    """Plans with the client's `call`; executes the plan here when asked."""
+    if not execute:
+        return lambda client: getattr(client, call)(**request)
+    return lambda client: _executed(client, getattr(client, call)(**request))
 
 
 def insert_command(args) -> int:
@@ -143,11 +185,10 @@ def insert_command(args) -> int:
         "insertion_depth": args.depth,
         "planner": args.planner,
         "retract": args.retract,
-        "execute": args.execute,
         "seed": args.seed,
         "time_limit": args.time_limit,
     }
-    return _with_client("insert", args.wait, lambda client: client.plan_insertion(**request))
+    return _with_client("insert", args.wait, _sender(args.execute, "plan_insertion", request))
 
 
 def port_map_command(resolution: float, wait: float) -> int:
@@ -235,6 +276,36 @@ def _insert_parser(commands, formatter) -> None:
     )
 
 
+def stop_command(args) -> int:
+    """`rcm stop`: the controller's /iiwa/stop brings the arm to rest, whatever goal runs."""
+
+    def send(client):
+        from std_srvs.srv import Trigger
+
+        stop = client.node.create_client(Trigger, STOP_SERVICE)
+        if not stop.wait_for_service(timeout_sec=args.wait):
+            raise TimeoutError(
+                f"no {STOP_SERVICE} service after {args.wait:g} s (is the "
+                "simulator or controller running?)"
+            )
+        future = stop.call_async(Trigger.Request())
+        if not client.spin_until(future, 10.0):
+            raise TimeoutError(f"{STOP_SERVICE} did not answer within 10 s")
+        return future.result()
+
+    def show(answer) -> None:
+        print(f"{'stopped' if answer.success else 'FAILED'}: {answer.message}")
+
+    return _with_client("stop", 0.0, send, show, needs_planner=False)
+
+
 def add_commands(commands, formatter) -> None:
     _plan_parser(commands, formatter)
     _insert_parser(commands, formatter)
+    stop = commands.add_parser(
+        "stop",
+        help=f"bring the arm to rest now, whatever it executes ({STOP_SERVICE})",
+        formatter_class=formatter,
+    )
+    stop.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
+    stop.set_defaults(handler=stop_command)

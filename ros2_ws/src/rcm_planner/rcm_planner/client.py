@@ -24,23 +24,34 @@ execute are separate calls, as in moveit_py).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import Point
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
 from rcm_node_tools.qos import SERVICES
 
 from .conversions import constraint_to_msg
-from .core import ErrorCode, RcmConstraint
-from .execution import Execution, ExecutionOutcome, TrajectoryExecutor
+from .core import JOINT_NAMES, ErrorCode, RcmConstraint
+from .execution import (
+    Execution,
+    ExecutionCode,
+    ExecutionOutcome,
+    TrajectoryExecutor,
+    start_mismatch,
+)
 
 SERVICE = "/rcm_planner/plan"
 INSERTION_SERVICE = "/rcm_planner/plan_insertion"
 PORT_MAP_SERVICE = "/rcm_planner/port_map"
+START_TOLERANCE = 0.01  # rad per joint: the planner's and the simulator's default
+JOINT_STATE_WAIT = 2.0  # s for a first /joint_states when a start is to be checked
 
 
 def _with_targets(request, start, goal, goal_tip, constraint):
@@ -88,6 +99,23 @@ class RcmPlannerClient:
         self._executor.add_node(self.node)
         self._trajectories = TrajectoryExecutor(self.node, self.spin_until)
         self._execution: Execution | None = None
+        self._arm: np.ndarray | None = None  # rad, JOINT_NAMES order: the latest /joint_states
+        self._states = self.node.create_subscription(
+            JointState, "/joint_states", self._on_joint_state, 10
+        )
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        index = {name: i for i, name in enumerate(msg.name)}
+        if all(name in index for name in JOINT_NAMES) and len(msg.position) == len(msg.name):
+            self._arm = np.array([msg.position[index[name]] for name in JOINT_NAMES])
+
+    def arm_positions(self, timeout: float = JOINT_STATE_WAIT) -> np.ndarray | None:
+        """The arm's latest measured positions [rad, iiwa_joint_1..7] (spins for a fresh one up to
+        `timeout` s), or None when no /joint_states came."""
+        self._arm, deadline = None, time.monotonic() + timeout
+        while self._arm is None and time.monotonic() < deadline:
+            self._executor.spin_once(timeout_sec=0.05)
+        return self._arm
 
     def spin_until(self, future, timeout: float) -> bool:
         """Spins this client's node until `future` (e.g. of your own client on `node`) is done
@@ -182,17 +210,56 @@ class RcmPlannerClient:
     # -- execution
     # ----------------------------------------------------------------------------------
     def execute(
-        self, trajectory, *, rcm_point: Sequence[float] | None = None, wait: bool = True
+        self,
+        trajectory,
+        *,
+        rcm_point: Sequence[float] | None = None,
+        constraint: RcmConstraint | None = None,
+        wait: bool = True,
+        start_tolerance: float = START_TOLERANCE,
     ) -> ExecutionOutcome | None:
         """Execute a trajectory (e.g. plan(...).trajectory) through the controller's
-        /iiwa/execute_trajectory action; rcm_point [m] makes its feedback report the RCM error.
-        wait=False returns None as soon as the controller accepted it (or the refusal): then
-        execution_feedback(), cancel() and execution_result()."""
-        sent = self._trajectories.send(trajectory, rcm_point)
+        /iiwa/execute_trajectory action, only if it starts where the arm is (within
+        start_tolerance rad on every joint, by /joint_states): else INVALID_START, nothing sent.
+        rcm_point [m] makes its feedback report the RCM error; constraint is what the
+        controller's RCM watchdog keeps (None: the planner's latest). wait=False returns None as
+        soon as the controller accepted it (or the refusal): then execution_feedback(), cancel()
+        and execution_result()."""
+        if refusal := self._start_refusal(trajectory, start_tolerance):
+            return refusal
+        point = rcm_point if rcm_point is not None or constraint is None else constraint.point
+        sent = self._trajectories.send(trajectory, point, constraint)
         if isinstance(sent, ExecutionOutcome):
             return sent
         self._execution = sent
         return self.execution_result() if wait else None
+
+    def _start_refusal(self, trajectory, tolerance: float) -> ExecutionOutcome | None:
+        if not trajectory.points:
+            return None  # the controller words an empty trajectory's refusal
+        arm = self.arm_positions()
+        if arm is None:
+            why = f"no /joint_states within {JOINT_STATE_WAIT:g} s to check its start against"
+            return ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}")
+        first = trajectory.points[0]
+        index = {name: i for i, name in enumerate(trajectory.joint_names)}
+        if first.time_from_start.sec or first.time_from_start.nanosec:
+            return None  # the controller moves there within its limits, or refuses
+        if sorted(index) != sorted(JOINT_NAMES) or len(first.positions) != len(index):
+            return None  # the controller words the refusal
+        start = [first.positions[index[name]] for name in JOINT_NAMES]
+        why = start_mismatch(start, arm, tolerance, JOINT_NAMES)
+        return (
+            ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}") if why else None
+        )
+
+    def stop_execution(self, timeout: float = 5.0) -> ExecutionOutcome | None:
+        """Cancel the current execution, if any, and wait until the arm is at rest (its
+        outcome: CANCELED and where it stopped); None when nothing was executing."""
+        if self._execution is None:
+            return None
+        self.cancel(timeout)
+        return self.execution_result(timeout)
 
     def execution_feedback(self):
         """The latest feedback of the current execution (progress, positions, RCM error), or
@@ -217,10 +284,13 @@ class RcmPlannerClient:
         return outcome
 
     def destroy(self) -> None:
+        """Stops a running execution first (the arm at rest), then the client's node."""
+        self.stop_execution()
         self._trajectories.destroy()
         self._executor.shutdown()
         self.node.destroy_client(self._client)
         self.node.destroy_client(self._insertion_client)
         self.node.destroy_client(self._port_map_client)
+        self.node.destroy_subscription(self._states)
         if self._own_node:
             self.node.destroy_node()

@@ -14,11 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+import numpy as np
 from geometry_msgs.msg import Point
 from trajectory_msgs.msg import JointTrajectory
 
 from rcm_msgs.action import ExecuteTrajectory
 from rcm_node_tools.action_client import RecordingActionClient
+
+from .conversions import constraint_to_msg
 
 ACTION = "/iiwa/execute_trajectory"
 SERVER_WAIT = 5.0  # s for the action server (right after a bring-up, discovery takes seconds)
@@ -40,6 +43,8 @@ class ExecutionCode(IntEnum):
     UNAVAILABLE = -10  # no action server
     NO_ANSWER = -11  # the goal or its result did not come in time
     SIMULATOR_STOPPED = -12  # the joint states stopped during the execution
+    INVALID_START = -13  # refused before sending: the trajectory does not start at the arm
+    RCM_EXCEEDED = -14  # canceled by this side: the measured RCM error passed the tolerance
 
 
 @dataclass(frozen=True)
@@ -89,9 +94,12 @@ class TrajectoryExecutor:
     def destroy(self) -> None:
         self._client.destroy()
 
-    def send(self, trajectory: JointTrajectory, rcm_point=None) -> Execution | ExecutionOutcome:
-        """Send the goal: the Execution once the controller accepted it, else the outcome saying
-        why not."""
+    def send(
+        self, trajectory: JointTrajectory, rcm_point=None, constraint=None
+    ) -> Execution | ExecutionOutcome:
+        """Send the goal (constraint: the core RcmConstraint the controller's watchdog keeps;
+        None: the planner's latched one): the Execution once the controller accepted it, else the
+        outcome saying why not."""
         if not self._client.wait_for_server(timeout_sec=SERVER_WAIT):
             return ExecutionOutcome(
                 ExecutionCode.UNAVAILABLE,
@@ -106,6 +114,8 @@ class TrajectoryExecutor:
             goal.rcm_point = [
                 Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))
             ]
+        if constraint is not None:
+            goal.rcm = [constraint_to_msg(constraint)]
         execution = Execution(duration_of(trajectory))
         future = self._client.send_goal_async(goal, feedback_callback=execution.on_feedback)
         if not self._wait(future, ANSWER_WAIT):
@@ -125,16 +135,18 @@ class TrajectoryExecutor:
         self,
         execution: Execution,
         timeout: float | None = None,
-        watchdog: Callable[[], str] = lambda: "",
+        watchdog: Callable = lambda _feedback: None,
     ) -> ExecutionOutcome:
         """The goal's outcome; gives up after `timeout` s (default: its duration + RESULT_MARGIN),
-        or as soon as watchdog() names a reason (a killed simulator sends no result)."""
+        or as soon as watchdog(latest feedback) returns (code, reason) (a killed simulator sends
+        no result; a needle off its port): the goal is then canceled."""
         timeout = execution.duration + RESULT_MARGIN if timeout is None else timeout
         future = execution.handle.get_result_async()
         deadline = time.monotonic() + timeout
         while not self._wait(future, POLL):
-            if reason := watchdog():
-                return ExecutionOutcome(ExecutionCode.SIMULATOR_STOPPED, reason)
+            if alarm := watchdog(execution.feedback):
+                execution.handle.cancel_goal_async()  # a moving arm stops; a dead one ignores it
+                return ExecutionOutcome(*alarm)
             if time.monotonic() > deadline:
                 execution.handle.cancel_goal_async()  # the goal may still run: stop it
                 return ExecutionOutcome(
@@ -152,10 +164,14 @@ class TrajectoryExecutor:
         return ExecutionOutcome(code, message, result.goal_id, list(result.final_positions))
 
     def execute(
-        self, trajectory: JointTrajectory, rcm_point=None, watchdog: Callable[[], str] = lambda: ""
+        self,
+        trajectory: JointTrajectory,
+        constraint=None,
+        watchdog: Callable = lambda _feedback: None,
     ) -> ExecutionOutcome:
-        """Send and wait for the end."""
-        sent = self.send(trajectory, rcm_point)
+        """Send (with the constraint's port for the feedback) and wait for the end."""
+        point = None if constraint is None else constraint.point
+        sent = self.send(trajectory, point, constraint)
         return sent if isinstance(sent, ExecutionOutcome) else self.result(sent, watchdog=watchdog)
 
     def cancel(self, execution: Execution, timeout: float = ANSWER_WAIT) -> bool:
@@ -179,3 +195,23 @@ def poll_future(future, timeout: float) -> bool:
             return False
         time.sleep(0.002)
     return True
+
+
+def start_mismatch(start, measured, tolerance: float, joint_names) -> str:
+    """Why a motion from `start` may not be executed with the arm at `measured` (rad, the same
+    joint order), or "" when every joint is within `tolerance` rad: the one refusal of the
+    planner's execute: true and of RcmPlannerClient.execute."""
+    start, measured = np.asarray(start, dtype=float), np.asarray(measured, dtype=float)
+    off = np.abs(start - measured)
+    j = int(np.argmax(off))
+    if off[j] <= tolerance:
+        return ""
+    shown = {"start": start, "arm": measured}
+    both = "; ".join(
+        f"{k} {np.array2string(v, precision=4, separator=', ')}" for k, v in shown.items()
+    )
+    return (
+        f"the trajectory starts {off[j]:.4f} rad from the arm on {joint_names[j]} (start "
+        f"tolerance {tolerance:g} rad; {both} rad): plan from the current state (leave start "
+        "empty), or move there first"
+    )

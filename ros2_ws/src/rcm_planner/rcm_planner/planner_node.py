@@ -63,7 +63,8 @@ from .core import (
     tool_geometry,
 )
 from .core.insertion import InsertionPlanner, InsertionRequest
-from .execution import TrajectoryExecutor, poll_future
+from .execution import TrajectoryExecutor, poll_future, start_mismatch
+from .execution_watch import ExecutionWatch, through_port_stretch
 from .node_support import declare_settings, without_node_name
 from .plan_info import PlanInfoPublisher
 from .plan_publisher import PlanPublisher
@@ -72,7 +73,6 @@ from .port_map_service import PortMapServer
 JOINT_STATE_MAX_AGE = 1.0  # s: an older joint state is not a current start
 # s to wait for one when a request needs it (just after bring-up, discovery can take seconds)
 JOINT_STATE_WAIT = 5.0
-SIMULATOR_SILENCE = 1.5  # s without /joint_states during an execution: the simulator stopped
 
 
 class PlannerNode(Node):
@@ -90,6 +90,7 @@ class PlannerNode(Node):
 
         self._state_lock = threading.Condition()
         self._joint_state: tuple[float, np.ndarray] | None = None  # (receive time, positions)
+        self._live_rcm_error = float("nan")  # m, of the latest joint state, to the active port
 
         requests = ReentrantCallbackGroup()
         self.plans = PlanPublisher(
@@ -155,9 +156,8 @@ class PlannerNode(Node):
             constraint = self._active_constraint
             self._state_lock.notify_all()
         base, tip = self._robot_data.tool(q)
-        self._rcm_error_pub.publish(
-            Float64(data=tool_geometry(base, tip, constraint.point).rcm_distance)
-        )
+        self._live_rcm_error = tool_geometry(base, tip, constraint.point).rcm_distance
+        self._rcm_error_pub.publish(Float64(data=self._live_rcm_error))
         self._tolerance_pub.publish(Float64(data=constraint.tolerance))
 
     def _current_start(self) -> tuple[np.ndarray | None, str]:
@@ -229,10 +229,15 @@ class PlannerNode(Node):
         except ConstraintError as error:
             return self._fail(response, ErrorCode.INVALID_REQUEST, str(error))
         start = np.array(request.start) if len(request.start) else None
-        if start is None:
-            start, why = self._current_start()
-            if start is None:
-                return self._fail(response, ErrorCode.NO_JOINT_STATE, f"start is empty and {why}")
+        if start is None or request.execute:
+            measured, why = self._current_start()
+            if measured is None:
+                need = "start is empty" if start is None else "execute: true checks the start"
+                return self._fail(response, ErrorCode.NO_JOINT_STATE, f"{need} and {why}")
+            tolerance, names = self.planner.settings.start_tolerance, self.robot.joint_names
+            if start is not None and (why := start_mismatch(start, measured, tolerance, names)):
+                return self._fail(response, ErrorCode.INVALID_START, f"not executed: {why}")
+            start = measured if start is None else start
         tip = request.goal_tip
         goal_tip = (
             None
@@ -310,25 +315,17 @@ class PlannerNode(Node):
         self._plan_info.publish(response, constraint, result.planner)
         self.plans.plan(result.trajectory, trajectory, constraint)
         if request.execute:
-            outcome = self._executor.execute(
-                trajectory, constraint.point, self._simulator_silence()
+            watch = ExecutionWatch(
+                self._joint_state_age,
+                lambda: self._live_rcm_error,
+                constraint.tolerance,
+                through_port_stretch(result, getattr(request, "retract", None)),
+                JOINT_STATE_MAX_AGE,
             )
+            outcome = self._executor.execute(trajectory, constraint, watch)
             response.message += f"; {outcome.describe()}"
             if not outcome.succeeded:
                 response.success, response.error_code = False, int(ErrorCode.EXECUTION_FAILED)
-
-    def _simulator_silence(self):
-        """A watchdog for an execution: a killed simulator sends no result (and DDS may take many
-        seconds to notice that its server is gone): when its /joint_states stop, fail at once."""
-        watching = self._joint_state_age() <= JOINT_STATE_MAX_AGE
-
-        def silence() -> str:
-            age = self._joint_state_age()
-            if watching and age > SIMULATOR_SILENCE:
-                return f"simulator stopped during execution (no /joint_states for {age:.1f} s)"
-            return ""
-
-        return silence
 
     def _joint_state_age(self) -> float:
         with self._state_lock:

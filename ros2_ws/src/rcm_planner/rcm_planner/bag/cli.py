@@ -1,15 +1,20 @@
 """The bag subcommands of `rcm`: add_bag_commands(subparsers) registers
 
   rcm replay BAG [--rate R] [--loop] [--topics T ...] [--start-offset S] [--wait-for-subscribers S]
-  rcm inspect BAG [--problem P]   (P: where the bag names no scene; default the planner's)
+  rcm inspect BAG [--problem P] [--json]   (P: where the bag names no scene; default the planner's)
   rcm bag repair PATH
 
-each with `handler(args) -> exit code` (0 ok, 1 the bag cannot be used, 2 bad arguments).
+each with `handler(args) -> exit code` (0 ok, 1 the bag cannot be used, 2 bad arguments; inspect:
+4 when it printed an EXCEEDED line).
 """
 
 from __future__ import annotations
 
 import sys
+
+# `rcm inspect`'s exit code when it printed an EXCEEDED line: apart from 1 (the bag cannot be
+# read) and 2 (bad arguments), so that a script can tell a bad motion from a bad bag.
+EXCEEDED = 4
 
 
 def add_bag_commands(subparsers) -> None:
@@ -43,20 +48,7 @@ def add_bag_commands(subparsers) -> None:
     )
     replay.set_defaults(handler=_replay)
 
-    inspect = subparsers.add_parser(
-        "inspect",
-        help="topics, types, counts, duration, frames; for a recorded session each executed "
-        "trajectory and its phases, the RCM error while the needle is through the port and the "
-        "joint tracking",
-    )
-    inspect.add_argument("bag", help="bag directory or .mcap file")
-    inspect.add_argument(
-        "--problem",
-        default=None,
-        help="the scene whose port applies where the bag names none (default: the planner's "
-        f"problem as the bag records it, else the planner's default, {default_problem()})",
-    )
-    inspect.set_defaults(handler=_inspect)
+    _add_inspect(subparsers, default_problem())
 
     bag = subparsers.add_parser("bag", help="bag maintenance")
     bag_commands = bag.add_subparsers(dest="bag_command", required=True)
@@ -66,6 +58,36 @@ def add_bag_commands(subparsers) -> None:
     )
     repair.add_argument("path", help="bag directory (or one of its .mcap files)")
     repair.set_defaults(handler=_repair)
+
+
+def _add_inspect(subparsers, default_problem: str) -> None:
+    inspect = subparsers.add_parser(
+        "inspect",
+        help="topics, types, counts, duration, frames; for a recorded session each executed "
+        "trajectory and its phases, the RCM error while the needle is through the port and the "
+        "joint tracking",
+        epilog="Each run of consecutive joint states whose RCM error is beyond their plan's "
+        "tolerance while the needle is through the port is a line 'EXCEEDED FROM-TO s into "
+        "trajectory N (KIND, PLANNER): RCM error max E mm > tolerance T mm by D mm (K joint "
+        "states)', FROM-TO since the trajectory's start. Exit code: 0 no such line, "
+        f"{EXCEEDED} at least one EXCEEDED line (the whole report printed all the same), 1 the "
+        "bag cannot be read, 2 bad arguments (e.g. an unknown --problem).",
+    )
+    inspect.add_argument("bag", help="bag directory or .mcap file")
+    inspect.add_argument(
+        "--problem",
+        default=None,
+        help="the scene whose port applies where the bag names none (default: the planner's "
+        f"problem as the bag records it, else the planner's default, {default_problem})",
+    )
+    inspect.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object instead (SI units: m, s, rad): the scene, each trajectory "
+        "(number, kind, planner, duration, through-port stretch, max RCM error, tolerance, "
+        "tracking) and the list `exceeded`; the same exit code",
+    )
+    inspect.set_defaults(handler=_inspect)
 
 
 def _fail(command: str, error: Exception, code: int) -> int:
@@ -95,17 +117,21 @@ def _replay(args) -> int:
 
 
 def _inspect(args) -> int:
-    from .inspection import report
+    import json
+
+    from .inspection import as_json, inspect_bag, report
     from .reader import BagReader
     from .writer import BagError
 
     try:
-        print(report(BagReader(args.bag), args.problem))
+        reader = BagReader(args.bag)
+        found = inspect_bag(reader, args.problem)
+        print(json.dumps(as_json(reader, found), indent=2) if args.json else report(reader, found))
     except BagError as error:
         return _fail("inspect", error, 1)
     except ValueError as error:  # e.g. an unknown problem
         return _fail("inspect", error, 2)
-    return 0
+    return EXCEEDED if found.exceeded else 0
 
 
 def _repair(args) -> int:

@@ -2,16 +2,18 @@
 chain from world to the needle tip, and, for a recorded session, what was executed and how well:
 the RCM error while the needle was through the port (by each plan's phases on
 /rcm_planner/plan_info) and the joint tracking against each trajectory as the simulator executed
-it (/iiwa/active_trajectory, stamped with its start)."""
+it (/iiwa/active_trajectory, stamped with its start); an EXCEEDED line for each run of joint
+states beyond the tolerance while through the port. The text and `--json` are both made from one
+Inspection."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 
 import numpy as np
 
-from . import sessions
+from . import exceedances, sessions
 from .reader import BagReader
 from .sessions import JOINT_STATE_TYPE, JOINT_STATES, PLAN_INFO, PLAN_INFO_TYPE, TRAJECTORY
 
@@ -36,6 +38,7 @@ class Execution:
     tracking_max: float | None = None
     tracking_mean: float | None = None
     worst_joint: str = ""
+    exceeded: list[exceedances.Exceedance] = field(default_factory=list)
 
 
 _has = sessions.has
@@ -117,36 +120,49 @@ def execution(reader: BagReader, default: sessions.Port) -> Execution | None:
     return result
 
 
-def _rcm(result: Execution, reader, times, positions, default: sessions.Port) -> None:
-    """The RCM error of the joint states with the needle through the port, each against its
-    plan's port. Without plan phases (older bags): of every joint state while executing, against
-    the planner's constraint of the time (or `default`)."""
-    from ..core import RobotModel, tool_geometry
-
+def _judged(result: Execution, reader, times) -> list:
+    """(number, trajectory, mask of `times`, port or None) of each set of joint states judged;
+    number and trajectory None: the bag has no trajectory, every joint state is judged."""
     ports = sessions.constraints(reader)
-    judged = []  # (trajectory, mask, port)
-    for trajectory in result.trajectories:
+    judged = []
+    for number, trajectory in enumerate(result.trajectories, 1):
         if result.phases_known:
             port = trajectory.plan.port if trajectory.plan is not None else None
-            judged.append((trajectory, sessions.inserted(trajectory, times), port))
+            judged.append((number, trajectory, sessions.inserted(trajectory, times), port))
         else:
             port = sessions.port_before(ports, trajectory.received)
-            judged.append((trajectory, trajectory.window, port))
+            judged.append((number, trajectory, trajectory.window, port))
     if not result.trajectories:
-        judged.append((None, np.ones(len(times), dtype=bool), ports[-1][1] if ports else None))
+        last = ports[-1][1] if ports else None
+        judged.append((None, None, np.ones(len(times), dtype=bool), last))
+    return judged
+
+
+def _rcm(result: Execution, reader, times, positions, default: sessions.Port) -> None:
+    """The RCM error of the joint states with the needle through the port, each against its
+    plan's port, and the runs of them beyond its tolerance. Without plan phases (older bags): of
+    every joint state while executing, against the planner's constraint of the time (or
+    `default`)."""
+    from ..core import RobotModel, tool_geometry
+
     data, errors, tolerances = RobotModel().create_data(), [], set()
-    for trajectory, mask, port in judged:
+    for number, trajectory, mask, port in _judged(result, reader, times):
         port = port or default
         if not mask.any():
             continue
-        own = [tool_geometry(*data.tool(q), port.point).rcm_distance for q in positions[mask]]
+        own = np.array(
+            [tool_geometry(*data.tool(q), port.point).rcm_distance for q in positions[mask]]
+        )
+        since = times[mask] - (trajectory.start if trajectory is not None else 0.0)
         if trajectory is not None:
-            trajectory.rcm_max = max(own)
-        errors += own
+            trajectory.rcm_max, trajectory.tolerance = float(own.max()), port.tolerance
+        result.exceeded += exceedances.runs(number, since, own, port.tolerance)
+        errors.append(own)
         tolerances.add(port.tolerance)
     if errors:
+        errors = np.concatenate(errors)
         result.rcm_samples, result.tolerances = len(errors), sorted(tolerances)
-        result.rcm_max, result.rcm_mean = float(np.max(errors)), float(np.mean(errors))
+        result.rcm_max, result.rcm_mean = float(errors.max()), float(errors.mean())
 
 
 def scene(reader: BagReader, problem: str | None) -> tuple[str, str]:
@@ -166,22 +182,83 @@ def scene(reader: BagReader, problem: str | None) -> tuple[str, str]:
     )
 
 
-def report(reader: BagReader, problem: str | None = None) -> str:
-    """The text of `rcm inspect`; `problem` (default: the bag's, else the planner's default)
-    gives the port where the bag names none."""
-    lines = _summary_lines(reader) + _frames_lines(reader)
+@dataclass
+class Inspection:
+    """What `rcm inspect` finds in a bag, from which its text (`report`) and its JSON (`as_json`)
+    are both made."""
+
+    scene: str | None = None  # None: the bag has no joint states
+    scene_source: str = ""
+    execution: Execution | None = None  # None: no complete joint state (while executing)
+
+    @property
+    def exceeded(self) -> list[exceedances.Exceedance]:
+        return self.execution.exceeded if self.execution is not None else []
+
+
+def inspect_bag(reader: BagReader, problem: str | None = None) -> Inspection:
+    """`problem` (default: the bag's, else the planner's default) gives the port where the bag
+    names none."""
     if not _has(reader, JOINT_STATES, JOINT_STATE_TYPE):
-        return "\n".join(lines)
+        return Inspection()
     from ..core import load_problem
 
     name, source = scene(reader, problem)
-    lines.append(f"scene:     {name} ({source})")
     constraint = load_problem(name).constraint
-    executed = execution(reader, sessions.Port(constraint.point, constraint.tolerance))
+    default = sessions.Port(constraint.point, constraint.tolerance)
+    return Inspection(name, source, execution(reader, default))
+
+
+def report(reader: BagReader, found: Inspection) -> str:
+    """The text of `rcm inspect`."""
+    lines = _summary_lines(reader) + _frames_lines(reader)
+    if found.scene is not None:
+        lines.append(f"scene:     {found.scene} ({found.scene_source})")
+        if found.execution is None:
+            lines.append(f"no complete joint state on {JOINT_STATES} to evaluate")
+        else:
+            lines += _execution_lines(found.execution, found.scene)
+    return "\n".join(lines)
+
+
+def as_json(reader: BagReader, found: Inspection) -> dict:
+    """`rcm inspect --json`, in SI units (m, s, rad); None where the bag cannot tell."""
+    executed = found.execution
+    result = {"bag": str(reader.path), "scene": found.scene, "scene_source": found.scene_source}
     if executed is None:
-        lines.append(f"no complete joint state on {JOINT_STATES} to evaluate")
-        return "\n".join(lines)
-    return "\n".join(lines + _execution_lines(executed, name))
+        return result | {"trajectories": [], "exceeded": []}
+    return result | {
+        "phases_known": executed.phases_known,
+        "joint_states": executed.samples,
+        "trajectories": [_trajectory_json(k, t) for k, t in enumerate(executed.trajectories, 1)],
+        "rcm": {
+            "joint_states": executed.rcm_samples,
+            "max": executed.rcm_max,
+            "mean": executed.rcm_mean,
+            "tolerances": executed.tolerances,
+        },
+        "tracking": {
+            "max": executed.tracking_max,
+            "mean": executed.tracking_mean,
+            "worst_joint": executed.worst_joint or None,
+        },
+        "exceeded": [asdict(exceedance) for exceedance in executed.exceeded],
+    }
+
+
+def _trajectory_json(number: int, trajectory: sessions.Executed) -> dict:
+    plan = trajectory.plan
+    stretch = plan.through_port() if plan is not None else None
+    return {
+        "number": number,
+        "kind": plan.kind if plan else None,
+        "planner": (plan.planner or None) if plan else None,
+        "duration": trajectory.duration,
+        "through_port": list(stretch) if stretch else None,
+        "rcm_max": trajectory.rcm_max,
+        "tolerance": trajectory.tolerance,
+        "tracking_max": trajectory.tracking_max,
+    }
 
 
 def _summary_lines(reader: BagReader) -> list[str]:
@@ -214,8 +291,12 @@ def _trajectory_line(k: int, trajectory: sessions.Executed) -> str:
         if trajectory.tracking_max is not None
         else "no joint state"
     )
-    if plan is None:
+    if plan is None and trajectory.rcm_max is None:
         return f"{head}  no plan of its points on {PLAN_INFO}, RCM not judged; {tracking}"
+    if plan is None:  # phases unknown: judged all along
+        return (
+            f"{head}  RCM error max {trajectory.rcm_max * 1e3:.3f} mm while executing; {tracking}"
+        )
     phases = ", ".join(f"{n} {t:.2f}" for n, t in zip(plan.phase_names, plan.phase_starts))
     stretch = plan.through_port()
     if stretch is None:
@@ -237,8 +318,7 @@ def _execution_lines(executed: Execution, problem: str) -> list[str]:
             f"execution: {count} trajector{'y' if count == 1 else 'ies'} on {TRAJECTORY}, "
             f"{executed.samples} joint states while executing"
         ]
-        if executed.phases_known:
-            lines += [_trajectory_line(k + 1, t) for k, t in enumerate(executed.trajectories)]
+        lines += [_trajectory_line(k, t) for k, t in enumerate(executed.trajectories, 1)]
     else:
         lines = [f"joint states: {executed.samples} (no trajectory on {TRAJECTORY})"]
     tolerance = ", ".join(f"{t * 1e3:.2f}" for t in executed.tolerances)
@@ -259,6 +339,7 @@ def _execution_lines(executed: Execution, problem: str) -> list[str]:
             f"  {what}; tolerance {tolerance} mm): "
             f"max {executed.rcm_max * 1e3:.3f} mm, mean {executed.rcm_mean * 1e3:.3f} mm"
         )
+        lines += [exceedances.line(e, executed.trajectories) for e in executed.exceeded]
     if executed.tracking_max is not None:
         lines.append(
             "  joint tracking (against each trajectory as the simulator executed it, at the joint "

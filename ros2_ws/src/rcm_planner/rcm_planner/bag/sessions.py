@@ -68,6 +68,7 @@ class Executed:
     plan: Plan | None = None
     window: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     rcm_max: float | None = None  # m, of the joint states judged (through the port)
+    tolerance: float | None = None  # m, of the port they were judged against
     tracking_max: float | None = None  # rad, of every joint over its window
 
     @property

@@ -116,6 +116,7 @@ class PlannerSettings:
     shortcut_attempts: int
     densify_gap: float
     execution_margin: float
+    start_tolerance: float
     approach_distance: float
     insertion_depth: float
     insertion_speed: float
