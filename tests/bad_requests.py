@@ -39,9 +39,9 @@ def rcm_fields(**fields):
     return values
 
 
-def robot_state_cases(*execute_words: str) -> dict:
+def robot_state_cases() -> dict:
     """The cases about the robot's state, for both services (no simulator in the domain): an
-    empty start and execute=true; `execute_words` also name the missing execution interface."""
+    empty start, and execute=true (which checks the start against the arm before planning)."""
     return {
         "empty_start_no_joint_states": (
             {"start": []},
@@ -50,8 +50,8 @@ def robot_state_cases(*execute_words: str) -> dict:
         ),
         "execute_with_simulator_down": (
             {"execute": True},
-            R.EXECUTION_FAILED,
-            ["execution failed", *execute_words, "simulator"],
+            R.NO_JOINT_STATE,
+            ["/joint_states", "simulator"],
         ),
     }
 
@@ -208,7 +208,7 @@ CASES = {
         ["unknown planner", "'prm'", "rrt_connect"],
     ),
     "unknown_planner_case": ({"planner": "RRT"}, R.UNKNOWN_PLANNER, ["unknown planner", "'RRT'"]),
-    **robot_state_cases("/iiwa/execute_trajectory"),
+    **robot_state_cases(),
 }
 
 

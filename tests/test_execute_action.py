@@ -144,7 +144,8 @@ def test_a_newer_topic_trajectory_preempts_an_action_goal(world):
         joint_names=list(JOINT_NAMES),
         points=[JointTrajectoryPoint(positions=list(world.states[-1].position))],
     )
-    hold.points[0].time_from_start.nanosec = 100_000_000
+    # Later than 0 and late enough to brake from the goal's speed within the 2 rad/s^2 limit.
+    hold.points[0].time_from_start.sec = 3
     # Again every 0.2 s while the goal runs: a volatile message sent the moment this side saw the
     # subscription can reach the simulator before it matched this publisher, and be lost.
     resend = world.node.create_timer(0.2, lambda: publisher.publish(hold))
