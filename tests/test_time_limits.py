@@ -93,9 +93,7 @@ def test_rcm_error_follows_the_last_requests_constraint(planner, ros_node):
     """With a port of its own (4 mm beside the default, on the patient's skin),
     /rcm_planner/rcm_error is the distance to that port; a request with the default port
     (tolerance 0) brings it back."""
-    states = ros_node.create_publisher(JointState, "/joint_states", 10)
-    state = JointState(name=list(JOINT_NAMES), position=STRICT.start.tolist())
-    ros_node.create_timer(0.02, lambda: states.publish(state))
+    publish_arm_at(ros_node, STRICT.start)
     errors = []
     ros_node.create_subscription(
         Float64, "/rcm_planner/rcm_error", lambda m: errors.append(m.data), 10
@@ -123,6 +121,14 @@ def spin(client, condition, timeout: float, what: str) -> None:
         client._executor.spin_once(timeout_sec=0.05)
 
 
+def publish_arm_at(ros_node, q) -> None:
+    """Joint states at q every 20 ms while the node spins (the client spins it while it waits):
+    the arm that execute: true checks a plan's start against."""
+    states = ros_node.create_publisher(JointState, "/joint_states", 10)
+    state = JointState(name=list(JOINT_NAMES), position=list(q))
+    ros_node.create_timer(0.02, lambda: states.publish(state))
+
+
 def start_controller(processes, *arguments):
     controller = processes.start("controller", [sys.executable, str(FAKE_CONTROLLER), *arguments])
     deadline = time.monotonic() + 30
@@ -140,8 +146,11 @@ def wait_for_cancel(processes, controller, within: float) -> None:
         time.sleep(0.1)
 
 
-def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(planner, processes):
+def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(
+    planner, processes, ros_node
+):
     controller = start_controller(processes)
+    publish_arm_at(ros_node, STRICT.start)
     sent = time.monotonic()
     response = planner.plan(
         start=STRICT.start,
@@ -163,8 +172,9 @@ def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(plan
     wait_for_cancel(processes, controller, 10)
 
 
-def test_a_goal_accepted_after_the_wait_is_canceled(planner, processes):
+def test_a_goal_accepted_after_the_wait_is_canceled(planner, processes, ros_node):
     controller = start_controller(processes, str(ANSWER_WAIT + 1.0))
+    publish_arm_at(ros_node, STRICT.start)
     response = planner.plan(
         start=STRICT.start, goal=STRICT.goal, planner="rrt_connect", seed=1, execute=True
     )
