@@ -11,6 +11,7 @@ from rosbags.highlevel import AnyReader
 from rcm_planner.bag.reader import BagReader
 from rcm_planner.bringup import executable
 from rcm_planner.core import JOINT_NAMES, RcmPlanner, RobotModel, load_problem, tool_geometry
+from rcm_planner.demo.report import safety_margins
 
 
 def test_demo_runs_and_writes_its_report(tmp_path):
@@ -48,6 +49,10 @@ def test_demo_runs_and_writes_its_report(tmp_path):
     port_map = json.loads((out / "port_map.json").read_text())
     assert port_map["resolution"] == 0.04 and 0 < port_map["insertable"] < len(port_map["points"])
     assert "Port reachability map" in (out / "results.md").read_text()
+    margins = (out / "results.md").read_text().split("Safety margins to the ")[1].split("\n")[0]
+    least = [float(m.split(" mm")[0]) for m in margins.split("at least ")[1:]]
+    assert len(least) == 2 and min(least) > 0.0, margins  # the watchdog never had to stop it
+    print(f"\nSafety margins to the {margins}")
     for run in rows + runs:
         check_video(out, run)
     counts = BagReader(out / "bag").counts
@@ -164,3 +169,22 @@ def test_the_demo_rule_fails_each_way_it_should():
         change(report)
         reasons = report.failures()
         assert reasons and expected[name] in "; ".join(reasons), (name, reasons)
+
+
+def test_the_safety_margins_name_the_closest_motions():
+    rows = [
+        {"planner": "rrt", "max_planned_rcm_error": 0.0095, "max_executed_rcm_error": 0.0094},
+        {"planner": "rrt_connect", "max_planned_rcm_error": 2e-5, "max_executed_rcm_error": 3e-4},
+    ]
+    runs = [
+        {
+            "run": "insertion",
+            "max_planned_rcm_error_inserted": 3e-5,
+            "max_executed_rcm_error_inserted": 0.0096,
+        }
+    ]
+    assert safety_margins(rows, runs, 0.01) == (
+        "Safety margins to the 10.000 mm RCM tolerance: the planned trajectories kept at least "
+        "0.500 mm (rrt, 9.500 mm), the measured motion at least 0.400 mm (insertion, 9.600 mm); "
+        "the controller's watchdog stops a motion only beyond the tolerance."
+    )

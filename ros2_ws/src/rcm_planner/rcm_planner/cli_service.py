@@ -103,11 +103,15 @@ def _executed(client, response):
     with the execution's outcome in its message."""
     if not response.success:
         return response
+    from .execution import ExecutionCode
+
     print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
     outcome = client.execute(response.trajectory)
     response.msg.message += f"; {outcome.describe()}"
     if not outcome.succeeded:
-        response.msg.success, response.msg.error_code = False, int(ErrorCode.EXECUTION_FAILED)
+        refused = outcome.code == ExecutionCode.INVALID_START  # the plan starts elsewhere
+        code = ErrorCode.INVALID_START if refused else ErrorCode.EXECUTION_FAILED
+        response.msg.success, response.msg.error_code = False, int(code)
     return response
 
 

@@ -55,6 +55,30 @@ def results_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def safety_margins(rows: list[dict], runs: list[dict], tolerance: float) -> str:
+    """The smallest margins the demo kept to the RCM tolerance, as a sentence from the numbers:
+    of the planned trajectories (what the controller's RCM watchdog predicts from) and of the
+    measured motion (what its backstop and `rcm inspect` judge), each with the motion that came
+    closest."""
+    motions = [(r["planner"], r) for r in rows] + [(r["run"], r) for r in runs]
+
+    def closest(key: str) -> tuple[float, str]:
+        values = [(m.get(key, m.get(f"{key}_inserted")), name) for name, m in motions]
+        return max((v, name) for v, name in values if v is not None)
+
+    (planned, by_plan), (measured, by_motion) = (
+        closest("max_planned_rcm_error"),
+        closest("max_executed_rcm_error"),
+    )
+    return (
+        f"Safety margins to the {tolerance * 1e3:.3f} mm RCM tolerance: the planned trajectories "
+        f"kept at least {(tolerance - planned) * 1e3:.3f} mm ({by_plan}, {planned * 1e3:.3f} mm), "
+        f"the measured motion at least {(tolerance - measured) * 1e3:.3f} mm ({by_motion}, "
+        f"{measured * 1e3:.3f} mm); the controller's watchdog stops a motion only beyond the "
+        "tolerance."
+    )
+
+
 def plot_rcm_error(rows: list[dict], tolerance: float, path: Path) -> None:
     import matplotlib
 
@@ -156,6 +180,9 @@ class DemoReport:
                 f"\n## Insertion and retraction through the port\n\n{hybrid_table(self.runs)}\n"
             )
             _write_json(out / "insertion.json", self.runs)
+        if self.rows or self.runs:
+            tolerance = self.problem.constraint.tolerance
+            text += f"\n{safety_margins(self.rows, self.runs, tolerance)}\n"
         text += videos
         if self.port_map is not None:
             summary = write_port_map(out, self.port_map, self.problem)
