@@ -173,7 +173,7 @@ def test_rcm_stop_brings_the_arm_to_rest_within_a_second(system):
     assert took < 1.0, stop.stdout
     outcome = system.client.execution_result()
     assert outcome.code == ExecutionCode.ABORTED and "stopped on request" in outcome.message
-    assert system.rest_after(answered) <= 0.0  # at rest when it answered
+    assert system.rest_after(answered) <= 0.0  # at rest (below 1e-3 rad/s) when it answered
     print(f"\nrcm stop: {stop.stdout.strip()}")
 
 
@@ -194,9 +194,24 @@ def test_ctrl_c_of_a_retraction_cancels_it_and_waits_for_the_arm(system):
         err = process.stderr.read()
         assert "execution canceled (CANCELED" in err and "the arm is at rest at [" in err, err
         assert "Traceback" not in err
-        assert system.rest_after(signalled) < 1.0
-        print(f"\n{err.strip()}")
+        rest = system.rest_after(signalled)
+        assert rest < 1.0
+        print(f"\n{err.strip()}\nat rest {rest:.2f} s after SIGINT")
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
+
+
+def test_a_client_shut_down_mid_motion_stops_the_arm_first(system):
+    with own_ros_node("leaving") as node:
+        leaving = RcmPlannerClient(node=node)
+        roll = trajectory(system.arm(), [0, 0, 0, 0, 0, 0, -1.5], 6.0)
+        assert leaving.execute(roll, wait=False) is None
+        system.moving(0.1)
+        leaving.destroy()  # cancels and waits for the arm at rest
+        destroyed = time.time()
+    # The goal ends once every joint is within 1e-4 rad of where it stops; the last tens of
+    # micro-radians settle a few joint states later.
+    assert system.rest_after(destroyed) < 0.1
+    assert system.statuses[-1]["state"] == "canceled", system.statuses[-1]

@@ -1,6 +1,7 @@
 """The simulated arm without ROS: MuJoCo stepped in a thread of its own, each joint's position
 servo tracking the current goal's reference (iiwa_sim.trajectory.Reference), goals taken up between
-steps.
+steps. Every goal passes the supervisor (iiwa_sim.supervision) when it is taken up, or is rejected;
+while it runs, the RCM watchdog and the path and goal time tolerances may stop it (ABORTED).
 
 Callbacks run in the physics thread: `on_state(Snapshot)` every `publish_every` steps, and
 `on_status(goal_id, GoalState, reason, sim_time)` whenever a goal starts (sim_time: when its

@@ -36,17 +36,26 @@ Subscribes
   /iiwa/joint_position_command (std_msgs/Float64MultiArray): 7 positions [rad], iiwa_joint_1..7,
       held from now on (a step: large ones saturate the URDF torque limits). Replaces the current
       goal.
+  /rcm_planner/rcm_constraint (rcm_msgs/RcmConstraint, latched): the port the RCM watchdog keeps
+      for goals that bring none of their own.
   Goals of every kind are numbered 1, 2, ... as they arrive; invalid ones are rejected with a
-  warning and a "rejected" status (an action goal also ends with the reason).
+  warning and a "rejected" status (an action goal also ends with the reason). Every goal passes
+  the supervisor (iiwa_sim.supervision: start tolerance, entry limits, RCM watchdog, path and goal
+  time tolerances), which refuses or stops it with the reason.
 
-Parameters (read-only; `ros2 param describe` shows each one's default and meaning)
+Services
+  /iiwa/stop (std_srvs/srv/Trigger): the arm to rest now, whatever goal runs (stop_service).
+
+Parameters (read-only; `ros2 param describe` shows each one's default and meaning; settings.py)
   physics_rate [Hz], publish_rate [Hz] (rounded to whole physics steps),
   initial_pose: a named pose of iiwa_needle_description (config/poses.yaml), e.g. seed_start, home;
   initial_positions [rad]: iiwa_joint_1..7 instead of initial_pose, when given;
   real_time_factor (sim time / wall-clock time; 0 = as fast as possible), publish_clock,
   problem: a problem (by name, iiwa_needle_description/problems, or a YAML path) whose `obstacles`
       (table, patient, ...) are drawn in the model as static shapes without contacts, e.g. the
-      planner's problem; "" = none.
+      planner's problem, and whose patient body tells the watchdog where the needle is in the
+      patient; "" = none (the RCM is then kept everywhere);
+  start_tolerance [rad], path_tolerance [rad], goal_time_tolerance [s], max_acceleration [rad/s^2].
 SIGINT and SIGTERM (any number of them) stop it cleanly.
 """
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 
 import numpy as np
 
@@ -40,22 +41,42 @@ def _print_plan(response) -> None:
 STOP_SERVICE = "/iiwa/stop"
 
 
+class Interruption:
+    """SIGINT / SIGTERM of a command: a KeyboardInterrupt at once, except while the command
+    executes a trajectory: then the signal only asks that execution to stop (an exception raised
+    inside rclpy's executor could lose the goal, and the arm would move on)."""
+
+    def __init__(self):
+        self.signals: list[int] = []
+        self.requested = threading.Event()
+        self.deferring = False
+
+    def __call__(self, signum, _frame) -> None:
+        self.signals.append(signum)
+        for later in (signal.SIGINT, signal.SIGTERM):  # a second one must not cut the clean-up
+            signal.signal(later, signal.SIG_IGN)
+        self.requested.set()
+        if not self.deferring:
+            raise KeyboardInterrupt
+
+    def exit_code(self) -> int:
+        return 128 + (self.signals[0] if self.signals else signal.SIGINT)
+
+
+SIGNALS = Interruption()  # the running command's (signal handlers are the process's)
+
+
 def _with_client(
     command: str, wait: float, send, show=_print_plan, needs_planner: bool = True
 ) -> int:
     """Run send(client) against the running planner_node; show (print) and map the outcome to an
-    exit code. SIGINT (Ctrl-C) and SIGTERM stop it at once, also as a background job (which
-    inherits SIGINT ignored): exit 128 + the signal's number, no traceback."""
-    stopped = []
-
-    def stop(signum, _frame) -> None:
-        stopped.append(signum)
-        for later in (signal.SIGINT, signal.SIGTERM):  # a second one must not cut the clean-up
-            signal.signal(later, signal.SIG_IGN)
-        raise KeyboardInterrupt
-
+    exit code. SIGINT (Ctrl-C) and SIGTERM stop it at once (an execution first brings the arm to
+    rest), also as a background job (which inherits SIGINT ignored): exit 128 + the signal's
+    number, no traceback."""
+    global SIGNALS
+    SIGNALS = Interruption()
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, stop)
+        signal.signal(signum, SIGNALS)
     try:
         # At once, before the ROS imports and discovery (a wait for nothing took 11 s in silence).
         if needs_planner:
@@ -74,39 +95,35 @@ def _with_client(
         client = RcmPlannerClient(f"rcm_{command}_cli")
         try:
             return _served(command, client, wait if needs_planner else None, send, show)
-        except KeyboardInterrupt:
-            _stop_the_arm(command, client)
-            raise
         finally:
-            client.destroy()
+            client.destroy()  # stops an execution that still runs
             rclpy.try_shutdown()
     except KeyboardInterrupt:
         print(f"rcm {command}: stopped", file=sys.stderr)
-        return 128 + (stopped[0] if stopped else signal.SIGINT)
+        return SIGNALS.exit_code()
 
 
-def _stop_the_arm(command: str, client) -> None:
-    """After a signal: cancel this command's execution, if one runs, and say where the arm
-    stopped once it is at rest."""
-    outcome = client.stop_execution()
-    if outcome is not None:
+def _executed(command: str, client, response):
+    """A plan the command executes itself (so that Ctrl-C cancels its goal and waits for the arm
+    at rest): the response with the execution's outcome in its message."""
+    from .execution import ExecutionCode
+
+    if not response.success:
+        return response
+    print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
+    SIGNALS.deferring = True
+    try:
+        outcome = client.execute(response.trajectory, stop=SIGNALS.requested)
+    finally:
+        SIGNALS.deferring = False
+    if SIGNALS.requested.is_set():
         where = ", ".join(f"{q:.4f}" for q in outcome.final_positions)
         print(
             f"rcm {command}: execution canceled ({outcome.code.name}: {outcome.message}); the arm "
             f"is at rest at [{where}] rad",
             file=sys.stderr,
         )
-
-
-def _executed(client, response):
-    """A plan the command executes itself (so that Ctrl-C cancels its goal): the response
-    with the execution's outcome in its message."""
-    if not response.success:
-        return response
-    from .execution import ExecutionCode
-
-    print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
-    outcome = client.execute(response.trajectory)
+        raise KeyboardInterrupt
     response.msg.message += f"; {outcome.describe()}"
     if not outcome.succeeded:
         refused = outcome.code == ExecutionCode.INVALID_START  # the plan starts elsewhere
@@ -170,14 +187,14 @@ def plan_command(args) -> int:
         "step_size": args.step_size,
         "goal_tolerance": args.goal_tolerance,
     }
-    return _with_client("plan", args.wait, _sender(args.execute, "plan", request))
+    return _with_client("plan", args.wait, _sender(args.execute, "plan", "plan", request))
 
 
-def _sender(execute: bool, call: str, request: dict):
+def _sender(execute: bool, command: str, call: str, request: dict):
     """Plans with the client's `call`; executes the plan here when asked."""
     if not execute:
         return lambda client: getattr(client, call)(**request)
-    return lambda client: _executed(client, getattr(client, call)(**request))
+    return lambda client: _executed(command, client, getattr(client, call)(**request))
 
 
 def insert_command(args) -> int:
@@ -192,7 +209,9 @@ def insert_command(args) -> int:
         "seed": args.seed,
         "time_limit": args.time_limit,
     }
-    return _with_client("insert", args.wait, _sender(args.execute, "plan_insertion", request))
+    return _with_client(
+        "insert", args.wait, _sender(args.execute, "insert", "plan_insertion", request)
+    )
 
 
 def port_map_command(resolution: float, wait: float) -> int:

@@ -24,6 +24,7 @@ execute are separate calls, as in moveit_py).
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
 
@@ -51,7 +52,8 @@ SERVICE = "/rcm_planner/plan"
 INSERTION_SERVICE = "/rcm_planner/plan_insertion"
 PORT_MAP_SERVICE = "/rcm_planner/port_map"
 START_TOLERANCE = 0.01  # rad per joint: the planner's and the simulator's default
-JOINT_STATE_WAIT = 2.0  # s for a first /joint_states when a start is to be checked
+JOINT_STATE_WAIT = 5.0  # s for a first /joint_states to check a start (discovery can take seconds)
+CANCEL_WAIT = 5.0  # s for a canceled goal's end (the arm at rest: under 1 s here)
 
 
 def _with_targets(request, start, goal, goal_tip, constraint):
@@ -217,6 +219,7 @@ class RcmPlannerClient:
         constraint: RcmConstraint | None = None,
         wait: bool = True,
         start_tolerance: float = START_TOLERANCE,
+        stop: threading.Event | None = None,
     ) -> ExecutionOutcome | None:
         """Execute a trajectory (e.g. plan(...).trajectory) through the controller's
         /iiwa/execute_trajectory action, only if it starts where the arm is (within
@@ -224,7 +227,8 @@ class RcmPlannerClient:
         rcm_point [m] makes its feedback report the RCM error; constraint is what the
         controller's RCM watchdog keeps (None: the planner's latest). wait=False returns None as
         soon as the controller accepted it (or the refusal): then execution_feedback(), cancel()
-        and execution_result()."""
+        and execution_result(). stop: an event (e.g. set by a signal handler) that cancels a
+        waited-for execution; it then returns once the arm is at rest."""
         if refusal := self._start_refusal(trajectory, start_tolerance):
             return refusal
         point = rcm_point if rcm_point is not None or constraint is None else constraint.point
@@ -232,7 +236,7 @@ class RcmPlannerClient:
         if isinstance(sent, ExecutionOutcome):
             return sent
         self._execution = sent
-        return self.execution_result() if wait else None
+        return self.execution_result(stop=stop) if wait else None
 
     def _start_refusal(self, trajectory, tolerance: float) -> ExecutionOutcome | None:
         if not trajectory.points:
@@ -274,12 +278,22 @@ class RcmPlannerClient:
         the request (execution_result() then says CANCELED and where the arm stopped)."""
         return self._execution is not None and self._trajectories.cancel(self._execution, timeout)
 
-    def execution_result(self, timeout: float | None = None) -> ExecutionOutcome:
+    def execution_result(
+        self, timeout: float | None = None, stop: threading.Event | None = None
+    ) -> ExecutionOutcome:
         """Wait for the current execution's end (by default its duration plus a margin). When
-        the wait ends first, the goal is canceled: no arm moves on after a reported failure."""
+        the wait ends first, the goal is canceled: no arm moves on after a reported failure. Once
+        `stop` is set, the goal is canceled and the outcome comes when the arm is at rest."""
+
+        def stop_requested(_feedback):
+            requested = stop is not None and stop.is_set()
+            return (ExecutionCode.CANCELED, "stop requested") if requested else None
+
         if self._execution is None:
             raise RuntimeError("no execution started: call execute() first")
-        outcome = self._trajectories.result(self._execution, timeout)
+        outcome = self._trajectories.result(self._execution, timeout, stop_requested)
+        if stop is not None and stop.is_set():  # canceled: its own end says where it stopped
+            outcome = self._trajectories.result(self._execution, CANCEL_WAIT)
         self._execution = None
         return outcome
 

@@ -1,0 +1,45 @@
+"""What planner_node watches while it executes a plan (rcm_planner.execution_watch, no ROS): the
+measured RCM error only while the needle is through the port, by the plan's phases, and a silent
+simulator."""
+
+import math
+from types import SimpleNamespace
+
+from rcm_planner.execution import ExecutionCode
+from rcm_planner.execution_watch import ExecutionWatch, through_port_stretch
+
+TOLERANCE = 0.01
+
+
+def test_the_needle_is_through_the_port_all_along_a_plan_after_an_insertions_crossing():
+    assert through_port_stretch(SimpleNamespace(), None) == (0.0, math.inf)  # PlanPath
+    crossing = SimpleNamespace(port_crossing_time=11.5)
+    assert through_port_stretch(crossing, False) == (11.5, math.inf)  # insertion
+    assert through_port_stretch(crossing, True) == (0.0, 11.5)  # retraction
+    assert through_port_stretch(SimpleNamespace(port_crossing_time=-1.0), False) == (
+        math.inf,
+        math.inf,
+    )
+
+
+def watch(error: float, age: float = 0.0, stretch=(10.0, math.inf)) -> ExecutionWatch:
+    ages = iter([0.0, *[age] * 10])  # fresh when the goal is sent
+    return ExecutionWatch(lambda: next(ages), lambda: error, TOLERANCE, stretch, 1.0)
+
+
+def test_an_rcm_error_beyond_the_tolerance_through_the_port_cancels():
+    at = SimpleNamespace(time_from_start=12.0)
+    code, reason = watch(0.0113)(at)
+    assert code == ExecutionCode.RCM_EXCEEDED
+    assert reason == (
+        "measured RCM error 11.300 mm beyond the tolerance 10.000 mm at 12.00 s with the needle "
+        "through the port: canceled"
+    )
+    assert watch(0.0099)(at) is None  # within the tolerance
+    assert watch(0.05)(SimpleNamespace(time_from_start=9.0)) is None  # the approach: outside
+    assert watch(0.05)(None) is None  # no feedback yet
+
+
+def test_a_silent_simulator_fails_the_execution():
+    code, reason = watch(0.0, age=2.0)(None)
+    assert code == ExecutionCode.SIMULATOR_STOPPED and "no /joint_states for 2.0 s" in reason
