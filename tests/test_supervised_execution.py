@@ -65,11 +65,14 @@ class System:
         self.spin(lambda: self.states, 10, "joint states")
         return np.array(self.states[-1].position)
 
-    def return_to(self, q) -> None:
-        """Back to q in 2 s, straight in joint space (after a watchdog stop: into the port)."""
+    def return_to(self, q) -> int:
+        """Back to q in 2 s, straight in joint space (after a watchdog stop: into the port); the
+        goal's number."""
         here = self.arm()
         outcome = self.raw.execute(trajectory(here, np.asarray(q) - here, 2.0))
         assert outcome.code == ExecutionCode.SUCCESSFUL, outcome.message
+        self.status(outcome.goal_id, "succeeded")
+        return outcome.goal_id
 
     def moving(self, speed: float, timeout: float = 30.0) -> None:
         self.spin(lambda: np.abs(self.states[-1].velocity).max() > speed, timeout, "motion")
@@ -120,7 +123,8 @@ def test_a_start_away_from_the_arm_is_refused_on_every_path(system):
     outcome = system.raw.execute(away)
     assert outcome.code == ExecutionCode.INVALID_GOAL, outcome.message
     assert "point 0 (time 0) is 0.2000 rad from the arm on iiwa_joint_1" in outcome.message
-    goal_id = max(s["id"] for s in system.statuses) + 1
+    system.status(outcome.goal_id, "rejected")  # numbered before the next goal
+    goal_id = outcome.goal_id + 1
     system.topic.publish(away)
     assert "start tolerance 0.01 rad" in system.status(goal_id, "rejected")["reason"]
     refused = system.client.execute(away)  # the client's own check: nothing sent
@@ -146,9 +150,9 @@ def test_the_watchdog_stops_a_needle_dragged_sideways_within_the_tolerance(syste
     system.rest_after(0.0)
     errors = rcm_errors(system.states[first:])
     assert errors.max() < TOLERANCE + 2e-3, errors.max()
-    system.return_to(arm)
+    returned = system.return_to(arm)
     # By the topic, with the planner's latched constraint: the same stop.
-    goal_id, first = max(s["id"] for s in system.statuses) + 1, len(system.states)
+    goal_id, first = returned + 1, len(system.states)
     system.topic.publish(trajectory(arm, [-0.4, 0, 0, 0, 0, 0, 0], 4.0))
     assert "RCM watchdog" in system.status(goal_id, "aborted")["reason"]
     system.rest_after(0.0)
