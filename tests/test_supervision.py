@@ -172,3 +172,14 @@ def test_outside_the_patient_the_watchdog_lets_the_needle_move():
     finally:
         arm.physics.stop()
     assert state == GoalState.SUCCEEDED, reason
+
+
+def test_a_goal_that_would_leave_the_port_at_once_is_refused(arm):
+    beside = Port(PORT.point + [0.005, 0, 0], 0.001)  # the needle already 5 mm from it
+    hold = Trajectory(np.array([0.0, 1.0]), np.array([arm.q0, arm.q0]), None)
+    state, reason = arm.run(Goal(1, hold, None, beside))
+    assert state == GoalState.REJECTED, reason
+    assert reason.startswith("at 0.000 s the trajectory would take the port "), reason
+    assert reason.endswith("(tolerance 1.000 mm), before the arm could stop"), reason
+    state, reason = arm.run(Goal(2, arm.q0 + 1e-3, None, beside))
+    assert state == GoalState.REJECTED and reason.startswith("position command: "), reason

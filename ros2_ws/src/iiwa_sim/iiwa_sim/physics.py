@@ -282,7 +282,7 @@ class Physics:
         if violation is None or isinstance(self._reference, Stopping):
             return
         speed = float(np.abs(v_ref).max())
-        halted = since + self.supervisor.stopping_time(speed) + 2.0 * self.model.opt.timestep
+        halted = since + self.supervisor.stopping_time(speed) + self.supervisor.guard
         if halted >= violation.time:
             self._abort(
                 f"RCM watchdog: at {violation.time:.3f} s the trajectory would take the port "

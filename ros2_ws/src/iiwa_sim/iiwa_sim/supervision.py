@@ -71,6 +71,7 @@ class PortWatch:
 
     def __init__(self, model: mujoco.MjModel, body=None):
         self._model, self._data, self.body = model, mujoco.MjData(model), body
+        self.timestep = float(model.opt.timestep)  # s of one physics step
         joints = [model.joint(name).id for name in JOINT_NAMES]
         self._qpos = model.jnt_qposadr[joints]
         self._sites = model.site(mjcf.TOOL_BASE_SITE).id, model.site(mjcf.TIP_SITE).id
@@ -105,6 +106,8 @@ class Supervisor:
 
     def __init__(self, limits: Limits, watch: PortWatch):
         self.limits, self.watch = limits, watch
+        # s: a stop decided now takes effect a step later, and the check itself runs once a step
+        self.guard = 2.0 * watch.timestep
 
     def admit_positions(self, q: np.ndarray, measured: np.ndarray, port: Port | None) -> None:
         """A position command: raises GoalError unless it is within the start tolerance of the
@@ -130,7 +133,7 @@ class Supervisor:
         violation = None if port is None else self.watch.first_violation(reference, port)
         if violation is not None:
             speed = float(np.abs(commanded[1]).max())
-            if violation.time <= self.stopping_time(speed) + SPACING:
+            if violation.time <= self.stopping_time(speed) + self.guard:
                 raise GoalError(
                     f"at {violation.time:.3f} s the trajectory would take the port "
                     f"{self._leaves(violation.error, port)}, before the arm could stop"
