@@ -7,6 +7,7 @@ rcm check [--problem P] [--needle MODE] [--q Q1..Q7 | --deg D1..D7]
                          every check of one configuration
 rcm plan (--goal Q1..Q7 | --goal-deg D1..D7 | --goal-tip X Y Z) [options]   call the plan service
 rcm insert [--retract] [--goal ... | --goal-tip X Y Z] [options]   call the insertion service
+rcm stop                 the arm to rest now, whatever it executes (/iiwa/stop)
 rcm bench [--problem P] [--trials N] [--quick]     planners over many seeds, offline
 rcm ports [--problem P] [--resolution 1cm] [--out DIR] [--publish]
                          port reachability map of the patient's surface (JSON, picture, markers)

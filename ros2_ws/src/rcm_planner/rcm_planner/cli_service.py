@@ -328,6 +328,10 @@ def add_commands(commands, formatter) -> None:
     stop = commands.add_parser(
         "stop",
         help=f"bring the arm to rest now, whatever it executes ({STOP_SERVICE})",
+        description=f"Calls the controller's {STOP_SERVICE} (std_srvs/srv/Trigger): it brakes "
+        "whatever goal runs along its trajectory and answers once the arm is at rest, with "
+        "where; the goal ends ABORTED. Exit 0 when stopped, 1 if the arm is not at rest, 3 "
+        "without the service.",
         formatter_class=formatter,
     )
     stop.add_argument("--wait", type=float, default=10.0, help="s to wait for the service")
