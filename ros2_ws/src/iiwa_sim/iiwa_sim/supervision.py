@@ -29,6 +29,10 @@ from iiwa_needle_description import JOINT_NAMES, mjcf
 from .trajectory import Entry, GoalError, Reference, Trajectory
 
 SPACING = 1e-3  # rad between the configurations of a reference that the watchdog looks at
+NO_BODY_HINT = (
+    " (this simulator knows no patient body, so it keeps the RCM everywhere: start it with the "
+    "planner's problem, e.g. -p problem:=seed_patient)"
+)
 
 
 @dataclass(frozen=True)
@@ -134,9 +138,10 @@ class Supervisor:
         if violation is not None:
             speed = float(np.abs(commanded[1]).max())
             if violation.time <= self.stopping_time(speed) + self.guard:
+                hint = "" if self.watch.body else NO_BODY_HINT
                 raise GoalError(
                     f"at {violation.time:.3f} s the trajectory would take the port "
-                    f"{self._leaves(violation.error, port)}, before the arm could stop"
+                    f"{self._leaves(violation.error, port)}, before the arm could stop{hint}"
                 )
         return reference, violation
 
