@@ -182,6 +182,7 @@ def test_rcm_stop_brings_the_arm_to_rest_within_a_second(system):
 
 
 def test_ctrl_c_of_a_retraction_cancels_it_and_waits_for_the_arm(system):
+    before = max(s["id"] for s in system.statuses)
     process = subprocess.Popen(
         [shutil.which("rcm"), "insert", "--retract", "--execute"],
         stdin=subprocess.DEVNULL,
@@ -190,12 +191,19 @@ def test_ctrl_c_of_a_retraction_cancels_it_and_waits_for_the_arm(system):
         text=True,
     )
     try:
-        system.moving(0.003, timeout=60)  # the slow retraction has begun
+        # Its goal executing (the slow retraction's speed is no sure sign: the servo settling
+        # after the last stop can move as fast for a moment).
+        system.spin(
+            lambda: any(s["id"] > before and s["state"] == "executing" for s in system.statuses),
+            60,
+            "the retraction executing",
+        )
         time.sleep(1.0)
         signalled = time.time()
         process.send_signal(signal.SIGINT)
-        assert process.wait(30) == 128 + signal.SIGINT
+        code = process.wait(30)
         err = process.stderr.read()
+        assert code == 128 + signal.SIGINT, f"exit {code}:\n{err}\n{process.stdout.read()}"
         assert "execution canceled (CANCELED" in err and "the arm is at rest at [" in err, err
         assert "Traceback" not in err
         rest = system.rest_after(signalled)
