@@ -38,7 +38,7 @@ from sensor_msgs.msg import JointState
 from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
 from rcm_node_tools.qos import SERVICES
 
-from .conversions import constraint_to_msg
+from .conversions import constraint_to_msg, positions_by_name
 from .core import JOINT_NAMES, ErrorCode, RcmConstraint
 from .execution import (
     Execution,
@@ -107,9 +107,9 @@ class RcmPlannerClient:
         )
 
     def _on_joint_state(self, msg: JointState) -> None:
-        index = {name: i for i, name in enumerate(msg.name)}
-        if all(name in index for name in JOINT_NAMES) and len(msg.position) == len(msg.name):
-            self._arm = np.array([msg.position[index[name]] for name in JOINT_NAMES])
+        q = positions_by_name(msg.name, msg.position, JOINT_NAMES)
+        if q is not None:
+            self._arm = q
 
     def arm_positions(self, timeout: float = JOINT_STATE_WAIT) -> np.ndarray | None:
         """The arm's latest measured positions [rad, iiwa_joint_1..7] (spins for a fresh one up to
@@ -239,25 +239,24 @@ class RcmPlannerClient:
         return self.execution_result(stop=stop) if wait else None
 
     def _start_refusal(self, trajectory, tolerance: float) -> ExecutionOutcome | None:
-        if not trajectory.points:
-            return None  # the controller words an empty trajectory's refusal
+        """INVALID_START unless the first point (at time 0) is at the arm. A later first point
+        the controller enters within its limits; a malformed one it refuses in its own words."""
+        first = trajectory.points[0] if trajectory.points else None
+        if first is None or first.time_from_start.sec or first.time_from_start.nanosec:
+            return None
+        start = positions_by_name(trajectory.joint_names, first.positions, JOINT_NAMES)
+        if start is None:
+            return None
         arm = self.arm_positions()
         if arm is None:
             why = f"no /joint_states within {JOINT_STATE_WAIT:g} s to check its start against"
             return ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}")
-        first = trajectory.points[0]
-        index = {name: i for i, name in enumerate(trajectory.joint_names)}
-        if first.time_from_start.sec or first.time_from_start.nanosec:
-            return None  # the controller moves there within its limits, or refuses
-        if sorted(index) != sorted(JOINT_NAMES) or len(first.positions) != len(index):
-            return None  # the controller words the refusal
-        start = [first.positions[index[name]] for name in JOINT_NAMES]
         why = start_mismatch(start, arm, tolerance, JOINT_NAMES)
         return (
             ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}") if why else None
         )
 
-    def stop_execution(self, timeout: float = 5.0) -> ExecutionOutcome | None:
+    def stop_execution(self, timeout: float = CANCEL_WAIT) -> ExecutionOutcome | None:
         """Cancel the current execution, if any, and wait until the arm is at rest (its
         outcome: CANCELED and where it stopped); None when nothing was executing."""
         if self._execution is None:

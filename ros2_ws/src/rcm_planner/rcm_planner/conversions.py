@@ -44,6 +44,16 @@ def constraint_to_msg(constraint: RcmConstraint) -> RcmConstraintMsg:
     )
 
 
+def positions_by_name(names, positions, joint_names) -> np.ndarray | None:
+    """`positions` as `names` name them (a JointState, a trajectory point) in `joint_names`
+    order; None when a joint is missing, the lengths differ or a value is not finite."""
+    index = {name: i for i, name in enumerate(names)}
+    if len(positions) != len(index) or any(name not in index for name in joint_names):
+        return None
+    q = np.array([positions[index[name]] for name in joint_names], dtype=float)
+    return q if np.all(np.isfinite(q)) else None
+
+
 def duration(seconds: float) -> Duration:
     nanoseconds = int(round(seconds * 1e9))
     return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)

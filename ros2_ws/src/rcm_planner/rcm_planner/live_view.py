@@ -40,6 +40,7 @@ from rcm_node_tools import spin_until, stop_on_signals
 from rcm_node_tools.qos import LATCHED
 
 from .bag.definitions import message_class, message_definition
+from .conversions import positions_by_name
 from .core import RobotModel
 from .core.frames import FrameTree
 from .live_scene import frame_transforms, port_frame, scene_update
@@ -128,11 +129,9 @@ class LiveView(Node):
             self._latched[topic] = (channel, message, log_time)
 
     def _on_joint_state(self, msg: JointState) -> None:
-        index = {name: i for i, name in enumerate(msg.name)}
-        names = self.tree.robot.joint_names
-        if any(n not in index for n in names) or len(msg.position) != len(msg.name):
+        q = positions_by_name(msg.name, msg.position, self.tree.robot.joint_names)
+        if q is None:
             return
-        q = [msg.position[index[n]] for n in names]
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         transforms = self._static + ([self._port] if self._port else [])
         transforms += self.tree.moving(self._data, q)

@@ -53,6 +53,7 @@ from rcm_node_tools.qos import LATCHED, SERVICES
 from .conversions import (
     constraint_from_msg,
     metrics_to_msg,
+    positions_by_name,
     trajectory_to_msg,
 )
 from .core import (
@@ -143,13 +144,8 @@ class PlannerNode(Node):
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
-        index = {name: i for i, name in enumerate(msg.name)}
-        if any(name not in index for name in self.robot.joint_names) or len(msg.position) != len(
-            msg.name
-        ):
-            return
-        q = np.array([msg.position[index[name]] for name in self.robot.joint_names])
-        if not np.all(np.isfinite(q)):
+        q = positions_by_name(msg.name, msg.position, self.robot.joint_names)
+        if q is None:
             return
         with self._state_lock:
             self._joint_state = (time.monotonic(), q)

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from ..conversions import positions_by_name
 from ..core import RcmPlanner, body_entry_violation, tool_geometry
 from ..core.port_map import PortMapResult
 
@@ -27,9 +28,8 @@ class JointStateLog:
         node.create_subscription(JointState, "/joint_states", self._on_state, 50)
 
     def _on_state(self, msg) -> None:
-        index = {name: i for i, name in enumerate(msg.name)}
-        if all(name in index for name in self._names):
-            q = np.array([msg.position[index[name]] for name in self._names])
+        q = positions_by_name(msg.name, msg.position, self._names)
+        if q is not None:
             with self._lock:
                 self.samples.append((time.monotonic(), q))
 
