@@ -75,6 +75,15 @@ std::vector<VecQ> weight_rows(const Array& weights, size_t count, const char* na
   return rows;
 }
 
+std::vector<Row> make_rows(const std::vector<int>& kinds, const std::vector<double>& limits,
+                           const Array& weights) {
+  if (limits.size() != kinds.size()) throw std::invalid_argument("rows: their fields differ in length");
+  const std::vector<VecQ> w = weight_rows(weights, kinds.size(), "row_weights");
+  std::vector<Row> rows;
+  for (size_t i = 0; i < kinds.size(); ++i) rows.push_back({kinds[i], limits[i], w[i]});
+  return rows;
+}
+
 Checker make_checker(const Model& model, const Array& point, const Array& normal, double tolerance,
                      double safety_radius, double max_tilt, const std::vector<int>& row_kinds,
                      const std::vector<double>& row_limits, const Array& row_weights,
@@ -85,13 +94,10 @@ Checker make_checker(const Model& model, const Array& point, const Array& normal
                      bool joint_limits, bool nodes_only, double min_edge_step) {
   const Constraint constraint{vec3(point, "point"), vec3(normal, "outward_normal"), tolerance,
                               safety_radius, max_tilt};
-  if (row_limits.size() != row_kinds.size() || pair_first.size() != pair_self.size() ||
-      pair_second.size() != pair_self.size())
-    throw std::invalid_argument("rows / pairs: their fields differ in length");
-  const std::vector<VecQ> rw = weight_rows(row_weights, row_kinds.size(), "row_weights");
+  if (pair_first.size() != pair_self.size() || pair_second.size() != pair_self.size())
+    throw std::invalid_argument("pairs: their fields differ in length");
+  std::vector<Row> rows = make_rows(row_kinds, row_limits, row_weights);
   const std::vector<VecQ> pw = weight_rows(pair_weights, pair_self.size(), "pair_weights");
-  std::vector<Row> rows;
-  for (size_t i = 0; i < row_kinds.size(); ++i) rows.push_back({row_kinds[i], row_limits[i], rw[i]});
   std::vector<Pair> pairs;
   for (size_t i = 0; i < pair_self.size(); ++i)
     pairs.push_back({pair_self[i] != 0, pair_first[i], pair_second[i], pw[i]});
@@ -145,6 +151,17 @@ void bind_checks(nb::module_& m) {
            "pair_self"_a, "pair_first"_a, "pair_second"_a, "pair_weights"_a, "shape_kinds"_a,
            "shape_rotations"_a, "shape_translations"_a, "shape_sizes"_a, "patient"_a,
            "joint_limits"_a, "nodes_only"_a, "min_edge_step"_a)
+      .def("with_port",
+           [](const Checker& c, const Array& point, const Array& normal, double tolerance,
+              double safety_radius, double max_tilt, const std::vector<int>& row_kinds,
+              const std::vector<double>& row_limits, const Array& row_weights) {
+             const Constraint constraint{vec3(point, "point"), vec3(normal, "outward_normal"),
+                                         tolerance, safety_radius, max_tilt};
+             return c.with_port(constraint, make_rows(row_kinds, row_limits, row_weights));
+           },
+           "point"_a, "outward_normal"_a, "tolerance"_a, "safety_radius"_a, "max_tilt"_a,
+           "row_kinds"_a, "row_limits"_a, "row_weights"_a,
+           "The same checks for another constraint and its rows (pairs and shapes shared).")
       .def_prop_ro("checks", &Checker::checks)
       .def("measure", &measure, "q"_a, "Values and margins of every row, then every pair.")
       .def("is_valid", [](const Checker& c, const Array& q_array) {

@@ -4,6 +4,7 @@
 #include <nanobind/stl/string.h>
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "arrays.hpp"
@@ -133,6 +134,28 @@ double rcm_error(const Checker& checker, const Array& path_array, const Array& p
   return max_rcm_error(checker.model(), path, p, w, resolution);
 }
 
+// The figures of a path (metrics.path_metrics): its joint-space length, the distance of its end
+// from the goal, and the dense RCM error over waypoints [first, last) (NaN when that is empty).
+nb::tuple path_figures(const Checker& checker, const Array& path_array, const Array& goal_array,
+                       const Array& point, const Array& weights, double resolution, int first,
+                       int last) {
+  const Path path = rcm::py::path(path_array);
+  const VecQ goal = configuration(goal_array, "goal"), w = configuration(weights, "weights");
+  const Vec3 p = vec3(point, "point");
+  at_least(resolution, 1e-5, "resolution");
+  if (first < 0 || last > static_cast<int>(path.size()) || first > last)
+    throw std::invalid_argument("first / last: not a range of the path's waypoints");
+  double length = 0.0, rcm = std::numeric_limits<double>::quiet_NaN();
+  {
+    nb::gil_scoped_release release;
+    for (size_t i = 1; i < path.size(); ++i) length += (path[i] - path[i - 1]).norm();
+    if (last > first)
+      rcm = max_rcm_error(checker.model(), Path(path.begin() + first, path.begin() + last), p, w,
+                          resolution);
+  }
+  return nb::make_tuple(length, (path.back() - goal).norm(), rcm);
+}
+
 nb::tuple line(const Checker& on_axis, const Checker& through_port, const Array& q, const Array& anchor,
                const Array& axis, double s_from, double s_to, double step, double threshold, double tolerance,
                int iterations) {
@@ -178,6 +201,9 @@ void bind_planning(nb::module_& m) {
         "period"_a, "tip_speed"_a = 0.0, "tip_acceleration"_a = 0.05, "through_port"_a = nb::none(),
         "anchor"_a = nb::none(), "axis"_a = nb::none(), "threshold"_a = 0.0);
   m.def("max_rcm_error", &rcm_error, "checker"_a, "path"_a, "point"_a, "weights"_a, "resolution"_a);
+  m.def("path_figures", &path_figures, "checker"_a, "path"_a, "goal"_a, "point"_a, "weights"_a,
+        "resolution"_a, "first"_a, "last"_a,
+        "(path length [rad], distance to goal [rad], max RCM error [m] over [first, last)).");
   m.def("insertion_line", &line, "on_axis"_a, "through_port"_a, "q"_a, "anchor"_a, "axis"_a, "s_from"_a,
         "s_to"_a, "step"_a, "threshold"_a, "tolerance"_a, "iterations"_a);
 }

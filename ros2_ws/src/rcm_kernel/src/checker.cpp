@@ -25,8 +25,6 @@ Checker::Checker(Model model, Constraint constraint, std::vector<Row> rows, std:
   if (capsules > kMaxCapsules) throw std::invalid_argument("too many capsules");
   for (const Capsule& c : model_.capsules)
     if (c.joint < 0 || c.joint > kJoints) throw std::invalid_argument("capsule joint out of range");
-  for (const Row& row : rows_)
-    if (row.kind < 0 || row.kind >= kRowKinds) throw std::invalid_argument("unknown row id");
   for (const Pair& pair : pairs_) {
     const int seconds = pair.self_collision ? capsules : static_cast<int>(shapes_.size());
     if (pair.first < 0 || pair.first >= capsules || pair.second < 0 || pair.second >= seconds)
@@ -34,19 +32,34 @@ Checker::Checker(Model model, Constraint constraint, std::vector<Row> rows, std:
   }
   if (patient >= static_cast<int>(shapes_.size())) throw std::invalid_argument("patient index out of range");
   if (patient >= 0) patient_ = Body::of(shapes_[patient]);
-  for (const Row& row : rows_)
-    if ((row.kind == kTipInBody || row.kind == kPortCrossing) && !patient_)
-      throw std::invalid_argument("the port rows need a patient body");
   if (!(options_.min_edge_step >= 1e-9 && options_.min_edge_step <= 1.0))
     throw std::invalid_argument("min_edge_step must be in [1e-9, 1]");
+  for (const Pair& pair : pairs_)
+    if (!(pair.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
+  check_port();
+}
+
+Checker Checker::with_port(const Constraint& constraint, std::vector<Row> rows) const {
+  Checker twin = *this;
+  twin.constraint_ = constraint;
+  twin.rows_ = std::move(rows);
+  twin.check_port();
+  return twin;
+}
+
+void Checker::check_port() const {
+  for (const Row& row : rows_) {
+    if (row.kind < 0 || row.kind >= kRowKinds) throw std::invalid_argument("unknown row id");
+    if ((row.kind == kTipInBody || row.kind == kPortCrossing) && !patient_)
+      throw std::invalid_argument("the port rows need a patient body");
+    if (!(row.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
+  }
   const Constraint& c = constraint_;
+  if (!c.point.allFinite() || !c.outward_normal.allFinite())
+    throw std::invalid_argument("point and outward_normal must be finite");
   if (!(c.tolerance > 0.0) || !(c.safety_radius >= 0.0) || !(c.max_tilt >= 0.0) ||
       !std::isfinite(c.tolerance + c.safety_radius + c.max_tilt))
     throw std::invalid_argument("tolerance must be positive, safety_radius and max_tilt >= 0, all finite");
-  for (const Row& row : rows_)
-    if (!(row.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
-  for (const Pair& pair : pairs_)
-    if (!(pair.weights.array() >= 0.0).all()) throw std::invalid_argument("motion bounds must be >= 0");
 }
 
 bool Checker::within_limits(const VecQ& q) const {

@@ -59,6 +59,10 @@ class Checker {
   Checker(Model model, Constraint constraint, std::vector<Row> rows, std::vector<Pair> pairs,
           std::vector<Shape> shapes, int patient, CheckerOptions options);
 
+  // The same checker for another constraint and its rows (the pairs and shapes do not depend on
+  // it): what a request with its own port costs, a copy instead of a new checker.
+  Checker with_port(const Constraint& constraint, std::vector<Row> rows) const;
+
   const Model& model() const { return model_; }
   const Constraint& constraint() const { return constraint_; }
   const CheckerOptions& options() const { return options_; }
@@ -86,6 +90,7 @@ class Checker {
   // is not evaluated exactly: the minimum is the exact one all the same.
   double certified_radius(const VecQ& q, double s, const std::vector<double>& rates, PairMemory& memory) const;
   bool margins_ok(const VecQ& q) const;
+  void check_port() const;  // the constraint's fields and the rows: throws std::invalid_argument
   EdgeResult explain_stall(const VecQ& q0, const VecQ& delta, double stalled_at, int samples) const;
 
   Model model_;

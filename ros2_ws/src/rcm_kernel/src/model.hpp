@@ -44,6 +44,17 @@ struct Kinematics {
   void update(const Model& model, const VecQ& q, bool with_capsules = true);
 };
 
+// Four configurations at once, lane l of each array being configuration l (structure of arrays,
+// so the compiler keeps four independent chains in vector registers: ~8x faster per configuration
+// than Kinematics). Only the tool: base (flange origin) and tip.
+using Lanes = Eigen::Array<double, 4, 1>;
+struct ToolLanes {
+  Lanes base[3], tip[3];
+};
+bool z_axes(const Model& model);  // every joint turns about its frame's z axis (tool_lanes needs it)
+// cos_q[k] / sin_q[k]: joint k's cosines and sines in the four lanes.
+void tool_lanes(const Model& model, const Lanes* cos_q, const Lanes* sin_q, ToolLanes& out);
+
 // 6x7 Jacobian of the flange, LOCAL_WORLD_ALIGNED (rows 0-2 linear velocity of its origin,
 // rows 3-5 angular velocity in base axes); of a point fixed to the flange when given.
 Eigen::Matrix<double, 6, kJoints> flange_jacobian(const Model& model, const Kinematics& kin);

@@ -21,6 +21,58 @@ bool bridge(const Space& space, const Path& path, size_t i, size_t j, double ste
   return true;
 }
 
+// The RCM distances of four tools (rcm_distance's formula, lane by lane).
+Lanes segment_distances(const ToolLanes& tool, const Vec3& point) {
+  Lanes axis[3], to_point[3];
+  for (int i = 0; i < 3; ++i) axis[i] = tool.tip[i] - tool.base[i], to_point[i] = point[i] - tool.base[i];
+  const Lanes length = (axis[0].square() + axis[1].square() + axis[2].square()).sqrt();
+  const Lanes inverse = length.inverse();
+  for (int i = 0; i < 3; ++i) axis[i] *= inverse;
+  const Lanes foot = to_point[0] * axis[0] + to_point[1] * axis[1] + to_point[2] * axis[2];
+  Lanes squared = (foot - foot.max(0.0).min(length)).square();
+  for (int i = 0; i < 3; ++i) squared += (to_point[i] - foot * axis[i]).square();
+  return squared.sqrt();
+}
+
+// The largest RCM distance at q0 + (k / samples) delta, k = 1..samples, four samples at a time:
+// lane l starts at sample l + 1. The joints' cosines and sines come from those of q0 and of one
+// step (vectorised over the joints) by angle addition, not 14 trigonometric calls per sample;
+// their rounding after a few thousand steps is ~1e-13 m, far below any figure reported.
+double edge_rcm_error(const Model& model, const VecQ& q0, const VecQ& delta, int samples,
+                      const Vec3& point) {
+  using Joints = Eigen::Array<double, 8, 1>;  // 7 joints and a pad: two vector registers
+  Joints start = Joints::Zero(), step = Joints::Zero();
+  start.head<kJoints>() = q0.array();
+  step.head<kJoints>() = delta.array() / static_cast<double>(samples);
+  const Joints start_c = start.cos(), start_s = start.sin(), step_cs = step.cos(), step_sn = step.sin();
+  Lanes c[kJoints], s[kJoints], advance_c[kJoints], advance_s[kJoints];
+  for (int k = 0; k < kJoints; ++k) {
+    const double step_c = step_cs[k], step_s = step_sn[k];
+    double lane_c = start_c[k], lane_s = start_s[k];
+    for (int l = 0; l < 4; ++l) {
+      const double next_c = lane_c * step_c - lane_s * step_s;
+      lane_s = lane_s * step_c + lane_c * step_s;
+      lane_c = next_c;
+      c[k][l] = lane_c, s[k][l] = lane_s;
+    }
+    const double twice_c = step_c * step_c - step_s * step_s, twice_s = 2.0 * step_c * step_s;
+    advance_c[k] = twice_c * twice_c - twice_s * twice_s, advance_s[k] = 2.0 * twice_c * twice_s;
+  }
+  ToolLanes tool;
+  double worst = 0.0;
+  for (int first = 1; first <= samples; first += 4) {
+    tool_lanes(model, c, s, tool);
+    const Lanes distances = segment_distances(tool, point);
+    worst = std::max(worst, distances.head(std::min(4, samples - first + 1)).maxCoeff());
+    for (int k = 0; k < kJoints; ++k) {
+      const Lanes next_c = c[k] * advance_c[k] - s[k] * advance_s[k];
+      s[k] = s[k] * advance_c[k] + c[k] * advance_s[k];
+      c[k] = next_c;
+    }
+  }
+  return worst;
+}
+
 double rcm_distance(const Model& model, const VecQ& q, const Vec3& point) {
   Kinematics kin;
   kin.update(model, q, false);
@@ -95,10 +147,15 @@ Path densify(const Space& space, const Path& path, double max_gap) {
 
 double max_rcm_error(const Model& model, const Path& path, const Vec3& point, const VecQ& weights,
                      double resolution) {
+  const bool lanes = z_axes(model);
   double worst = rcm_distance(model, path.front(), point);
   for (size_t e = 0; e + 1 < path.size(); ++e) {
     const VecQ delta = path[e + 1] - path[e];
     const int samples = std::max(1, static_cast<int>(std::ceil(weights.dot(delta.cwiseAbs()) / resolution)));
+    if (lanes) {
+      worst = std::max(worst, edge_rcm_error(model, path[e], delta, samples, point));
+      continue;
+    }
     for (int k = 1; k <= samples; ++k)
       worst = std::max(worst, rcm_distance(model, path[e] + (static_cast<double>(k) / samples) * delta, point));
   }
