@@ -1,12 +1,16 @@
 """The compiled kernel (rcm_kernel, via core.native) as RcmPlanner's backend: the same search,
 shortcut, densify and timing as the Python pipeline, the same errors, the same metrics; its
-checkers are the kernel's copies of the Python ones (those of the default constraint built once).
-RcmPlanner uses it unless settings.kernel is python."""
+checkers are the kernel's copies of the Python ones, made once per Python checker (those of the
+default constraint at start-up) and kept while it lives. RcmPlanner uses it unless
+settings.kernel is python."""
 
 from __future__ import annotations
 
+import threading
 import time
+import weakref
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -19,15 +23,26 @@ from .search import PlanningTask
 class KernelBackend:
     def __init__(self, planner):
         self.planner = planner
-        defaults = [*planner._default_checkers.values(), planner._default_search_checker]
-        self._cached = {
-            id(checker): native.NativeChecker.from_checker(checker) for checker in defaults
-        }
+        self._copies = weakref.WeakKeyDictionary()  # ValidityChecker -> NativeChecker
+        self._lock = threading.Lock()
+        for checker in (*planner.ports.defaults.values(), planner.ports.default_search):
+            self.checker(checker)
 
     def checker(self, checker) -> native.NativeChecker:
-        """The kernel's copy of a ValidityChecker (or of an insertion line's checks)."""
-        cached = self._cached.get(id(checker))
-        return cached if cached is not None else native.NativeChecker.from_checker(checker)
+        """The kernel's copy of a ValidityChecker: a checker derived for another port
+        (ValidityChecker.for_port) is a copy of its template's with the new constraint's rows,
+        which costs microseconds."""
+        with self._lock:
+            copy = self._copies.get(checker)
+        if copy is not None:
+            return copy
+        template = checker.template
+        if template is checker:
+            copy = native.NativeChecker.from_checker(checker)
+        else:
+            copy = self.checker(template).for_port(checker)
+        with self._lock:
+            return self._copies.setdefault(checker, copy)
 
     def line_check(self, line_checker) -> native.LineCheck:
         """The kernel's form of insertion_line.LineChecker."""
@@ -39,9 +54,9 @@ class KernelBackend:
             line_checker.threshold,
         )
 
-    def rcm_error(self, checker):
-        kernel = self.checker(checker)
-        return lambda path, point: native.max_rcm_error(kernel, path, point)
+    def figures(self, checker):
+        """metrics.path_metrics's figures, in the kernel (the checker gives the robot)."""
+        return partial(native.path_figures, self.checker(checker))
 
     def _limits(self):
         settings, robot = self.planner.settings, self.planner.robot

@@ -12,7 +12,8 @@ from __future__ import annotations
 import copy
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import coal
 import numpy as np
@@ -46,6 +47,7 @@ NEEDLE_MODES = ("through_port", "outside", "on_axis")
 # grazing.
 MAX_ENTRY_ANGLE = math.radians(85.0)
 MEASURE_CACHE_SIZE = 4096  # configurations per thread
+ROW_SETS = 64  # rows kept per template checker, one per (tolerance, safety radius, tilt, normal)
 
 
 @dataclass(frozen=True)
@@ -90,72 +92,89 @@ class ValidityChecker:
         self.obstacles = tuple(obstacles)
         self.patient = patient_body(self.obstacles) if settings.obstacles else None
         self.min_edge_step = min_edge_step  # fraction of the edge
-        if self.patient is not None and settings.needle == "through_port":
+        self._check_port(constraint)
+        self._local = threading.local()
+        self._build_collision_model()
+        self._rows_for = lru_cache(maxsize=ROW_SETS)(self._row_set)  # shared with for_port's
+        self._set_rows()
+        self.template = self  # the checker whose collision model this one shares (for_port)
+
+    def _check_port(self, constraint: RcmConstraint) -> None:
+        if self.patient is not None and self.settings.needle == "through_port":
             if violation := port_violation(self.patient, constraint):
                 raise ConstraintError(violation)
-            if not settings.orientation:  # port_crossing's motion bound relies on max_tilt holding
+            if not self.settings.orientation:  # port_crossing's bound relies on max_tilt holding
                 raise ValueError(
                     f"checks.orientation must be on with a patient body ({self.patient.name!r})"
                 )
-        self._local = threading.local()
-        self._build_rows()
-        self._build_collision_model()
 
     def for_port(self, constraint: RcmConstraint) -> ValidityChecker:
-        """The same checks at another port. A port differing in point and normal only shares
-        the rows, pairs and collision model (their limits and motion bounds depend on the
-        tolerance, safety radius and tilt alone), which makes it some 100x cheaper than a new
-        checker: the port reachability map builds one per surface point."""
-        same = (self.constraint.tolerance, self.constraint.safety_radius, self.constraint.max_tilt)
-        if (constraint.tolerance, constraint.safety_radius, constraint.max_tilt) != same or (
-            constraint.has_orientation != self.constraint.has_orientation
-        ):
-            return ValidityChecker(
-                self.robot, constraint, self.settings, self.obstacles, self.min_edge_step
+        """The same checks for another constraint, in microseconds: the collision pairs and
+        model depend on the robot, settings and obstacles alone and are shared; the rows are
+        kept per (tolerance, safety radius, tilt, normal or not): _set_rows."""
+        self._check_port(constraint)
+        return self._twin(constraint)
+
+    def narrowed(self, tolerance: float) -> ValidityChecker:
+        """for_port at a smaller tolerance (the search's, under the execution margin): the port's
+        fit to the body does not depend on it, so it is not checked again."""
+        if not 0.0 < tolerance <= self.constraint.tolerance:
+            raise ValueError(
+                f"narrowed: tolerance must be in (0, {self.constraint.tolerance}], got {tolerance}"
             )
-        at_port = self.patient is not None and self.settings.needle == "through_port"
-        if at_port and (violation := port_violation(self.patient, constraint)):
-            raise ConstraintError(violation)
+        return self._twin(replace(self.constraint, tolerance=tolerance))
+
+    def _twin(self, constraint: RcmConstraint) -> ValidityChecker:
         twin = copy.copy(self)
-        twin.constraint = constraint
-        twin._local = threading.local()  # the measure cache is the old port's
+        twin.constraint, twin._local = constraint, threading.local()  # a cache of its own
+        twin._set_rows()
         return twin
 
     # -- set-up -------------------------------------------------------------------------------
-    def _build_rows(self) -> None:
-        """The scalar rows this checker evaluates (ROW_KINDS order), each with its motion bound."""
-        robot, c, s = self.robot, self.constraint, self.settings
+    def _set_rows(self) -> None:
+        """The rows of this checker's constraint, made once per template for each value of
+        the fields they depend on."""
+        c = self.constraint
+        self.rows, self._row_weights, self._all_weights = self._rows_for(
+            c.tolerance, c.safety_radius, c.max_tilt, c.has_orientation
+        )
+
+    def _row_set(
+        self, tolerance: float, safety_radius: float, max_tilt: float, has_orientation: bool
+    ) -> tuple[tuple[CheckRow, ...], np.ndarray, np.ndarray]:
+        """The scalar rows this checker evaluates (ROW_KINDS order), each with its motion bound;
+        their weights, then those of the rows and pairs."""
+        robot, s = self.robot, self.settings
         segment = robot.tool_motion_weights("segment")
         base = robot.tool_motion_weights("base")
         tip = robot.tool_motion_weights("tip")
         turn = robot.tool_rotation_weights()
-        reach = robot.tool_length + c.tolerance
+        reach = robot.tool_length + tolerance
         rows = {}
         if s.needle == "through_port":
-            rows["rcm"] = (c.tolerance, segment)
+            rows["rcm"] = (tolerance, segment)
             # foot (metres along the tool) moves by at most |db| + |p - b| * axis turn
             rows["rcm_between"] = (1.0, base + reach * turn)
-        if rows and s.orientation and c.has_orientation:
+        if rows and s.orientation and has_orientation:
             rows["orientation"] = (0.0, turn)
-            if c.max_tilt > 0.0:
-                rows["max_tilt"] = (c.max_tilt, turn)
-        if rows and s.safety_radius and c.safety_radius > 0.0:
-            rows["safety_tip"] = (c.safety_radius, tip)
-            rows["safety_base"] = (c.safety_radius, base)
+            if max_tilt > 0.0:
+                rows["max_tilt"] = (max_tilt, turn)
+        if rows and s.safety_radius and safety_radius > 0.0:
+            rows["safety_tip"] = (safety_radius, tip)
+            rows["safety_base"] = (safety_radius, base)
         if rows and self.patient is not None:
             # The entry point slides along the surface by at most (1 + 1 / cos angle) times the
             # motion of the needle's points (a moving line cut by a plane); the angle to the
             # surface normal is at most max_tilt plus the normal's turn within the tolerance around
             # the port.
-            angle = min(c.max_tilt + c.tolerance * self.patient.max_curvature, MAX_ENTRY_ANGLE)
+            angle = min(max_tilt + tolerance * self.patient.max_curvature, MAX_ENTRY_ANGLE)
             rows["tip_in_body"] = (1.0, tip * self.patient.depth_rate)
-            rows["port_crossing"] = (c.tolerance, segment * (1.0 + 1.0 / math.cos(angle)))
-        self.rows = tuple(
+            rows["port_crossing"] = (tolerance, segment * (1.0 + 1.0 / math.cos(angle)))
+        checked = tuple(
             CheckRow(kind, *rows[kind.name]) for kind in ROW_KINDS if kind.name in rows
         )
-        self._row_weights = np.array([row.weights for row in self.rows]).reshape(
-            len(self.rows), robot.nq
-        )
+        weights = np.array([row.weights for row in checked]).reshape(len(checked), robot.nq)
+        return checked, weights, np.vstack([weights, self._pair_weights])
 
     def _collision_pairs(self) -> tuple[CollisionPair, ...]:
         """Self-collision pairs (capsule, capsule) and obstacle pairs (capsule, obstacle) to
@@ -226,7 +245,6 @@ class ValidityChecker:
         self._pair_weights = np.array([p.weights for p in self.pairs]).reshape(
             len(self.pairs), robot.nq
         )
-        self._all_weights = np.vstack([self._row_weights, self._pair_weights])
 
     def _always_excluded(self, first, second) -> bool:
         """Pairs that cannot or always touch: same body, adjacent bodies, and two links meeting in

@@ -13,10 +13,10 @@ class ConstraintError(ValueError):
 
 
 def _vector(value, name: str) -> np.ndarray:
-    array = np.asarray(value, dtype=float).reshape(-1)
+    array = np.array(value, dtype=float).reshape(-1)  # a copy of the caller's
     if array.shape != (3,):
         raise ConstraintError(f"{name} must have 3 components, got {array.size}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ConstraintError(f"{name} must be finite, got {array.tolist()}")
     return array
 
@@ -29,7 +29,7 @@ def check_known_fields(cls, values: dict, what: str, error: type[Exception] = Va
     return values
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RcmConstraint:
     """The port the straight tool passes through, in the robot base frame (SI units).
 
@@ -49,12 +49,16 @@ class RcmConstraint:
     def __post_init__(self):
         object.__setattr__(self, "point", _vector(self.point, "rcm.point"))
         normal = _vector(self.outward_normal, "rcm.outward_normal")
-        norm = float(np.linalg.norm(normal))
+        norm = math.hypot(*normal.tolist())
         if norm != 0.0 and abs(norm - 1.0) > 1e-6:
             raise ConstraintError(
                 f"rcm.outward_normal must be a unit vector (or zero), its norm is {norm:.6g}"
             )
-        object.__setattr__(self, "outward_normal", normal / norm if norm else normal)
+        if norm and abs(norm - 1.0) > 1e-12:  # not again once unit: replace() keeps the value
+            normal = normal / norm
+        for array in (self.point, normal):
+            array.flags.writeable = False  # the key below stays the value
+        object.__setattr__(self, "outward_normal", normal)
         for name, low, high in (
             ("tolerance", 0.0, 0.1),
             ("safety_radius", 0.0, 2.0),
@@ -66,6 +70,17 @@ class RcmConstraint:
             object.__setattr__(self, name, value)
         if self.tolerance == 0.0:
             raise ConstraintError("rcm.tolerance must be positive")
+        object.__setattr__(
+            self,
+            "_key",
+            (
+                tuple(self.point.tolist()),
+                tuple(self.outward_normal.tolist()),
+                self.tolerance,
+                self.safety_radius,
+                self.max_tilt,
+            ),
+        )
         if self.max_tilt > 0.0 and not norm:
             raise ConstraintError(
                 "rcm.max_tilt needs a unit rcm.outward_normal; the normal is "
@@ -75,7 +90,19 @@ class RcmConstraint:
 
     @property
     def has_orientation(self) -> bool:
-        return bool(np.any(self.outward_normal))
+        return self.key[1] != (0.0, 0.0, 0.0)
+
+    @property
+    def key(self) -> tuple:
+        """The constraint's value as a tuple of floats: point, normal, tolerance, safety radius,
+        tilt."""
+        return self._key
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, RcmConstraint) and self.key == other.key
+
+    def __hash__(self) -> int:
+        return hash(self.key)
 
     @classmethod
     def from_dict(cls, values: dict) -> RcmConstraint:

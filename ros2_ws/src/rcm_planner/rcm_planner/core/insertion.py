@@ -96,7 +96,9 @@ class InsertionPlanner:
         try:
             job = self._job(request, started)
             phases, axis = self._retraction(job) if request.retract else self._insertion(job)
-            result = compose(self.robot, phases, axis, job.constraint.point, started)
+            kernel = self.planner.kernel
+            figures = kernel.figures(job.checkers["on_axis"]) if kernel else None
+            result = compose(self.robot, phases, axis, job.constraint.point, started, figures)
             return replace(result, planner=job.free_planner)
         except PlanError as error:
             return InsertionResult(

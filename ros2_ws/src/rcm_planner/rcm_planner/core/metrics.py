@@ -62,8 +62,18 @@ def max_rcm_error(
     return worst
 
 
+def path_figures(
+    robot_data: RobotData, path: np.ndarray, goal, point, first: int, last: int
+) -> tuple[float, float, float]:
+    """Path length [rad], distance of its end from the goal [rad], and the max RCM error [m] over
+    waypoints [first, last) (nan when empty): the reference of the kernel's path_figures."""
+    rcm = max_rcm_error(robot_data, path[first:last], point) if last > first else math.nan
+    distance = float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float)))
+    return path_length(path), distance, rcm
+
+
 def path_metrics(
-    robot_data: RobotData | None,  # None with rcm_error
+    robot_data: RobotData | None,  # None with figures
     path,
     goal,
     point,
@@ -73,26 +83,28 @@ def path_metrics(
     nodes: int,
     time_to_first_solution: float = math.nan,
     through_port: tuple[int, int] | None = None,
-    rcm_error=None,
+    figures=None,
 ) -> PlanMetrics:
     """through_port: the waypoints [first, last) where the needle is through the port (insertion
-    and retraction plans); the RCM error counts there only. None: the whole path. rcm_error(path,
-    point): the compiled kernel's max_rcm_error (default: this module's)."""
+    and retraction plans); the RCM error counts there only. None: the whole path.
+    figures(path, goal, point, first, last): the compiled kernel's path_figures (default: this
+    module's)."""
     path = np.asarray(path, dtype=float)
     first, last = through_port or (0, len(path))
     if len(path) == 0:
         return PlanMetrics(
             planning_time, iterations, nodes, 0.0, math.nan, math.nan, 0, time_to_first_solution
         )
+    length, distance, rcm = (figures or partial(path_figures, robot_data))(
+        path, goal, point, first, last
+    )
     return PlanMetrics(
         planning_time=planning_time,
         iterations=iterations,
         nodes=nodes,
-        path_length=path_length(path),
-        distance_to_goal=float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float))),
-        max_rcm_error=(rcm_error or partial(max_rcm_error, robot_data))(path[first:last], point)
-        if last > first
-        else math.nan,
+        path_length=length,
+        distance_to_goal=distance,
+        max_rcm_error=rcm,
         waypoints=len(path),
         time_to_first_solution=time_to_first_solution,
     )

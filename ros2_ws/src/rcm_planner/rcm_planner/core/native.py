@@ -12,6 +12,9 @@ re-exported here.
 
 from __future__ import annotations
 
+import threading
+import weakref
+
 import numpy as np
 
 import rcm_kernel
@@ -27,6 +30,7 @@ from .native_planning import (  # noqa: F401 (the planning API, re-exported)
     densify,
     insertion_line,
     max_rcm_error,
+    path_figures,
     plan_path,
     search,
     shortcut,
@@ -40,8 +44,24 @@ SHAPE_KINDS = {"sphere": 0, "box": 1, "capsule": 2, "ellipsoid": 3}
 EDGE_OK, START_FAILED, EDGE_FAILED, NOT_CERTIFIED, JOINT_LIMITS, END_INVALID = range(6)
 
 
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # RobotModel -> its copy
+_MODELS_LOCK = threading.Lock()
+
+
 def native_model(robot: RobotModel) -> rcm_kernel.Model:
-    """The kernel's copy of the robot: joint placements and axes, limits, tool frames, capsules."""
+    """The kernel's copy of the robot (made once per robot: the model is immutable)."""
+    with _MODELS_LOCK:
+        model = _MODELS.get(robot)
+    if model is None:
+        model = rcm_kernel.Model(**model_arguments(robot))
+        with _MODELS_LOCK:
+            model = _MODELS.setdefault(robot, model)
+    return model
+
+
+def model_arguments(robot: RobotModel) -> dict:
+    """rcm_kernel.Model's arguments for the robot: joint placements and axes, limits, tool frames,
+    capsules."""
     model = robot.model
     for frame in (robot.flange_frame, robot.tip_frame):
         if model.frames[frame].parentJoint != robot.nq:
@@ -49,21 +69,23 @@ def native_model(robot: RobotModel) -> rcm_kernel.Model:
     placements = [model.jointPlacements[j] for j in range(1, model.njoints)]
     flange = model.frames[robot.flange_frame].placement
     capsules = robot.capsules
-    return rcm_kernel.Model(
-        joint_rotations=np.array([p.rotation for p in placements]),
-        joint_translations=np.array([p.translation for p in placements]),
-        axes=np.array(robot.axes, dtype=float),
-        lower=robot.lower,
-        upper=robot.upper,
-        flange_rotation=np.array(flange.rotation),
-        flange_translation=np.array(flange.translation),
-        tip_translation=np.array(model.frames[robot.tip_frame].placement.translation),
-        capsule_joints=[c.joint for c in capsules],
-        capsule_rotations=np.array([c.placement.rotation for c in capsules]).reshape(-1, 3, 3),
-        capsule_translations=np.array([c.placement.translation for c in capsules]).reshape(-1, 3),
-        capsule_sizes=np.array([(c.half_length, c.radius) for c in capsules]).reshape(-1, 2),
-        tool_length=robot.tool_length,
-    )
+    return {
+        "joint_rotations": np.array([p.rotation for p in placements]),
+        "joint_translations": np.array([p.translation for p in placements]),
+        "axes": np.array(robot.axes, dtype=float),
+        "lower": robot.lower,
+        "upper": robot.upper,
+        "flange_rotation": np.array(flange.rotation),
+        "flange_translation": np.array(flange.translation),
+        "tip_translation": np.array(model.frames[robot.tip_frame].placement.translation),
+        "capsule_joints": [c.joint for c in capsules],
+        "capsule_rotations": np.array([c.placement.rotation for c in capsules]).reshape(-1, 3, 3),
+        "capsule_translations": np.array([c.placement.translation for c in capsules]).reshape(
+            -1, 3
+        ),
+        "capsule_sizes": np.array([(c.half_length, c.radius) for c in capsules]).reshape(-1, 2),
+        "tool_length": robot.tool_length,
+    }
 
 
 def _shape_sizes(shape) -> tuple[float, float, float]:
@@ -75,20 +97,27 @@ def _shape_sizes(shape) -> tuple[float, float, float]:
     return tuple(float(v) for v in shape.half_extents)
 
 
+def _port_fields(checker: ValidityChecker) -> dict:
+    """What ValidityChecker.for_port changes: the constraint and the rows."""
+    c, rows = checker.constraint, checker.rows
+    return {
+        "point": c.point,
+        "outward_normal": c.outward_normal,
+        "tolerance": c.tolerance,
+        "safety_radius": c.safety_radius,
+        "max_tilt": c.max_tilt,
+        "row_kinds": [ROW_INDEX[row.name] for row in rows],
+        "row_limits": [float(row.limit) for row in rows],
+        "row_weights": checker._row_weights,  # (rows, 7), as the rows
+    }
+
+
 def _native_checker(checker: ValidityChecker, model: rcm_kernel.Model) -> rcm_kernel.Checker:
-    c, settings, obstacles = checker.constraint, checker.settings, checker.obstacles
-    rows, pairs = checker.rows, checker.pairs
+    settings, obstacles, pairs = checker.settings, checker.obstacles, checker.pairs
     patient = next((k for k, o in enumerate(obstacles) if o is checker.patient), -1)
     return rcm_kernel.Checker(
         model,
-        point=c.point,
-        outward_normal=c.outward_normal,
-        tolerance=c.tolerance,
-        safety_radius=c.safety_radius,
-        max_tilt=c.max_tilt,
-        row_kinds=[ROW_INDEX[row.name] for row in rows],
-        row_limits=[float(row.limit) for row in rows],
-        row_weights=np.array([row.weights for row in rows]).reshape(-1, 7),
+        **_port_fields(checker),
         pair_self=[int(p.kind == "self_collision") for p in pairs],
         pair_first=[p.first for p in pairs],
         pair_second=[p.second for p in pairs],
@@ -115,6 +144,13 @@ class NativeChecker:
     @classmethod
     def from_checker(cls, checker: ValidityChecker) -> NativeChecker:
         return cls(checker, _native_checker(checker, native_model(checker.robot)))
+
+    def for_port(self, checker: ValidityChecker) -> NativeChecker:
+        """The copy of `checker`, derived from this one's checker by ValidityChecker.for_port
+        (the same pairs and obstacles): this kernel checker with the other constraint's rows."""
+        if checker.pairs is not self.checker.pairs:
+            raise ValueError("for_port: the checker does not share this one's collision pairs")
+        return NativeChecker(checker, self.native.with_port(**_port_fields(checker)))
 
     def validated(self, q) -> np.ndarray:
         """q checked by the reference's own validation (its ValueError texts), contiguous."""

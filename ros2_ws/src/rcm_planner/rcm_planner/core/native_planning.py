@@ -166,6 +166,23 @@ def max_rcm_error(
     )
 
 
+def path_figures(
+    checker: NativeChecker, path, goal, point, first: int, last: int
+) -> tuple[float, float, float]:
+    """metrics.path_figures in the kernel (one call: length, distance to goal, RCM error; the
+    kernel checks the arrays' shapes and finiteness)."""
+    return rcm_kernel.path_figures(
+        checker.native,
+        np.ascontiguousarray(path, dtype=float),
+        np.ascontiguousarray(goal, dtype=float),
+        np.ascontiguousarray(point, dtype=float),
+        checker.robot.tool_motion_weights("segment"),
+        DENSE_RESOLUTION,
+        first,
+        last,
+    )
+
+
 LINE_FAILURES = {1: "tracking", 2: "configuration", 3: "edge"}
 
 

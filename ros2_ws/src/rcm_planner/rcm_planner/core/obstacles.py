@@ -74,11 +74,11 @@ class Obstacle:
         local = self._local(x)
         return float(np.max(np.abs(local)) if self.kind == "box" else math.sqrt(local @ local))
 
-    @property
+    @cached_property
     def depth_rate(self) -> float:
         return 1.0 / float(np.min(self.shape.half_extents))
 
-    @property
+    @cached_property
     def max_curvature(self) -> float:
         """Upper bound of the surface's curvature [1/m] (0 on a box's faces)."""
         extents = self.shape.half_extents
@@ -147,12 +147,11 @@ def port_violation(body: Obstacle, constraint) -> str:
     """Why the RCM port does not sit on the patient body as the port checks need, or ""."""
     extent = float(np.max(body.shape.half_extents))
     off = abs(body.depth_value(constraint.point) - 1.0) * extent
-    where = f"rcm.point {np.round(constraint.point, 4).tolist()} m"
     if off > PORT_ON_SURFACE:
         return (
-            f"{where} is not on the surface of the patient body {body.name!r} (about "
-            f"{off * 1e3:.0f} mm "
-            f"off; at most {PORT_ON_SURFACE * 1e3:g} mm)"
+            f"rcm.point {np.round(constraint.point, 4).tolist()} m is not on the surface of "
+            f"the patient body {body.name!r} (about {off * 1e3:.0f} mm off; at most "
+            f"{PORT_ON_SURFACE * 1e3:g} mm)"
         )
     if not constraint.has_orientation:
         return (

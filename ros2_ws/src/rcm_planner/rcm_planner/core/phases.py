@@ -83,13 +83,16 @@ def through_port(robot: RobotModel, positions, ranges, point) -> tuple[int, int]
     return 0, next((i for i in range(high - 1, low - 1, -1) if past_port(i)), low - 1) + 1
 
 
-def compose(robot: RobotModel, phases, axis, point, started: float) -> InsertionResult:
-    """The successful result of the phases: trajectory, phase timing, metrics and message."""
+def compose(
+    robot: RobotModel, phases, axis, point, started: float, figures=None
+) -> InsertionResult:
+    """The successful result of the phases: trajectory, phase timing, metrics (figures: the
+    kernel's, see metrics.path_metrics) and message."""
     trajectory, names, starts, ranges = concatenate(phases)
     inserted = through_port(robot, trajectory.positions, ranges, point)
     searches = [search for _, _, search in phases if search is not None]
     metrics = path_metrics(
-        robot.create_data(),
+        None if figures else robot.create_data(),
         trajectory.positions,
         trajectory.positions[-1],
         point,
@@ -97,6 +100,7 @@ def compose(robot: RobotModel, phases, axis, point, started: float) -> Insertion
         iterations=sum(s.iterations for s in searches),
         nodes=sum(s.nodes for s in searches),
         through_port=inserted,
+        figures=figures,
     )
     rcm = (
         f", max RCM error while inserted {metrics.max_rcm_error * 1e3:.3f} mm"

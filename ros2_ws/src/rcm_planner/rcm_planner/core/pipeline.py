@@ -13,11 +13,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .backend import KernelBackend
-from .checks import NEEDLE_MODES, ValidityChecker
+from .checks import ValidityChecker
 from .constraint import RcmConstraint
 from .ik import solve_tip_ik
 from .metrics import PlanMetrics, path_metrics
-from .obstacles import Obstacle, patient_body, port_violation
+from .obstacles import Obstacle
+from .port_checkers import PortCheckers
 from .postprocess import (
     TimedTrajectory,
     TimeParameterizationError,
@@ -32,7 +33,6 @@ from .requests import (
     ErrorCode,
     PlanError,
     RequestValidator,
-    port_in_base,
 )
 from .robot import RobotModel
 from .search import PLANNER_CLASSES, PlanningTask, SearchResult
@@ -63,7 +63,9 @@ class PlanRequest:
     seed: int = 0
 
 
-PHASES = ("search", "shortcut", "densify", "timing")  # then "metrics": the parts of a request
+# The parts of a request: "setup" (validation, the constraint's checkers, the start and goal
+# checks), these, then "metrics".
+PHASES = ("search", "shortcut", "densify", "timing")
 
 
 @dataclass(frozen=True)
@@ -90,12 +92,13 @@ class PlanResult:
     search_time: float = math.nan  # s, the search alone (what OMPL's solve() measures)
     phases: dict = field(
         default_factory=dict
-    )  # s per phase: search, shortcut, densify, timing, metrics
+    )  # s per phase: setup, search, shortcut, densify, timing, metrics
 
 
 class RcmPlanner:
-    """Holds the robot, the default problem and settings; serves plan requests. Thread-safe: each
-    request builds its own checker scratch data (the robot model is shared and immutable)."""
+    """Holds the robot, the default problem and settings; serves plan requests. Thread-safe: the
+    robot model is immutable, the checkers (one set per constraint, PortCheckers) keep scratch
+    data per thread."""
 
     def __init__(self, settings: PlannerSettings | None = None, robot: RobotModel | None = None):
         self.settings = settings or PlannerSettings.load()
@@ -110,16 +113,9 @@ class RcmPlanner:
                 f"{self.problem.constraint.tolerance:g} m), "
                 f"got {margin}"
             )
-        self._default_checkers = {
-            mode: ValidityChecker(
-                self.robot,
-                self.problem.constraint,
-                replace(self.checks, needle=mode),
-                self.problem.obstacles,
-            )
-            for mode in NEEDLE_MODES
-        }
-        self._default_search_checker = self._search_checker(self.problem.constraint)
+        self.ports = PortCheckers(
+            self.robot, self.problem.constraint, self.checks, self.problem.obstacles, margin
+        )
         self.kernel = KernelBackend(self) if self.settings.kernel == "native" else None
 
     @property
@@ -129,45 +125,18 @@ class RcmPlanner:
     @property
     def patient(self) -> Obstacle | None:
         """The patient body of the scene (None when there is none or obstacles are off)."""
-        return patient_body(self.problem.obstacles) if self.checks.obstacles else None
+        return self.ports.patient
 
     def request_constraint(self, constraint: RcmConstraint | None) -> RcmConstraint:
-        """A request's constraint (None = the default), checked against the robot and the scene: on
-        a patient body, a zero outward normal means the body's surface normal at the port (and a
-        zero max_tilt then the default constraint's)."""
-        if constraint is None:
-            return self.default_constraint
-        if violation := port_in_base(self.robot, constraint.point):
-            raise PlanError(ErrorCode.INVALID_REQUEST, violation)
-        body = self.patient
-        if body is not None:
-            if not constraint.has_orientation:
-                constraint = replace(
-                    constraint,
-                    outward_normal=body.surface_normal(constraint.point),
-                    max_tilt=constraint.max_tilt or self.default_constraint.max_tilt,
-                )
-            if violation := port_violation(body, constraint):
-                raise PlanError(ErrorCode.INVALID_REQUEST, violation)
-        return constraint
+        """PortCheckers.resolve: a request's constraint checked against the robot and the scene."""
+        return self.ports.resolve(constraint)
 
     def checker(
         self, constraint: RcmConstraint | None = None, needle: str = "through_port"
     ) -> ValidityChecker:
         """The checks of the scene for `constraint` (None = the default) with the needle in the
-        given mode (checks.NEEDLE_MODES)."""
-        if constraint is None or constraint is self.default_constraint:
-            return self._default_checkers[needle]
-        return self._checker(constraint, needle)
-
-    def _checker(self, constraint: RcmConstraint, needle: str = "through_port") -> ValidityChecker:
-        return self._default_checkers[needle].for_port(constraint)
-
-    def _search_checker(self, constraint: RcmConstraint) -> ValidityChecker:
-        margin = self.settings.execution_margin
-        if margin <= 0.0 or margin >= constraint.tolerance:
-            return self._checker(constraint)
-        return self._checker(replace(constraint, tolerance=constraint.tolerance - margin))
+        given mode (checks.NEEDLE_MODES); built once per constraint value (PortCheckers)."""
+        return self.ports.checker(constraint, needle)
 
     def plan(self, request: PlanRequest) -> PlanResult:
         started = time.perf_counter()
@@ -217,16 +186,13 @@ class RcmPlanner:
         goal = self._goal(request, checker, start)
         # The execution margin applies when the start and goal allow it (a start measured 9.5 mm
         # off the port under a 10 mm tolerance does not): then the plan keeps the tolerance itself.
-        search_checker = (
-            self._default_search_checker
-            if request.constraint is None
-            else self._search_checker(constraint)
-        )
+        search_checker = self.ports.search(constraint)
         if not (self.is_valid(search_checker, start) and self.is_valid(search_checker, goal)):
             search_checker = checker
         space = ConstrainedSpace(
             search_checker, projection=self.settings.planners[name].projection
         )
+        setup = time.perf_counter() - started  # validation, the constraint's checkers, start, goal
         planned = self.search_and_time(name, space, replace(task, goal=goal), started)
         trajectory, search = planned.trajectory, planned.search
         mark = time.perf_counter()
@@ -235,13 +201,13 @@ class RcmPlanner:
             trajectory.positions,
             goal,
             constraint.point,
-            rcm_error=self.kernel.rcm_error(checker) if self.kernel else None,
+            figures=self.kernel.figures(checker) if self.kernel else None,
             planning_time=math.nan,
             iterations=search.iterations,
             nodes=search.nodes,
             time_to_first_solution=search.time_to_first_solution,
         )
-        phases = {**planned.phases, "metrics": time.perf_counter() - mark}
+        phases = {"setup": setup, **planned.phases, "metrics": time.perf_counter() - mark}
         metrics = replace(
             metrics, planning_time=time.perf_counter() - started
         )  # the whole request
@@ -275,7 +241,7 @@ class RcmPlanner:
         report = None if self.is_valid(checker, start) else checker.check(start)
         if report is not None and not report.ok:  # the reference decides a verdict at a limit
             hint = ""
-            if self.patient is not None and self._checker(constraint, "outside").check(start).ok:
+            if self.patient is not None and self.checker(constraint, "outside").check(start).ok:
                 hint = (
                     " (the needle is outside the patient: insert it first with "
                     "/rcm_planner/plan_insertion)"

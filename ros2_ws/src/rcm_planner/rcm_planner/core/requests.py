@@ -60,17 +60,17 @@ def port_in_base(robot: RobotModel, point: np.ndarray) -> str:
         if capsule.joint != 0:
             continue
         a, b = capsule.ends
-        along = float(np.clip((point - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
-        distance = float(np.linalg.norm(point - (a + along * (b - a))))
+        axis = b - a
+        along = min(max(float((point - a) @ axis / (axis @ axis)), 0.0), 1.0)
+        off = point - (a + along * axis)
+        distance = math.sqrt(float(off @ off))
         if distance < capsule.radius:
             return (
                 f"rcm.point {np.round(point, 4).tolist()} m is inside the robot base "
                 f"({capsule.name} "
                 f"capsule: {distance:.3f} m from its axis, radius {capsule.radius:.3f} m)"
             )
-    shoulder = float(
-        (robot.model.jointPlacements[1] * robot.model.jointPlacements[2]).translation[2]
-    )
+    shoulder = robot.shoulder_height
     radial = float(math.hypot(point[0], point[1]))
     if point[2] < shoulder and radial < BASE_AXIS_CLEARANCE:
         return (

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import coal
@@ -33,7 +34,7 @@ class CapsuleGeometry:
     half_length: float
     radius: float
 
-    @property
+    @cached_property
     def ends(self) -> tuple[np.ndarray, np.ndarray]:
         axis = self.placement.rotation[:, 2] * self.half_length
         return self.placement.translation - axis, self.placement.translation + axis
@@ -88,6 +89,7 @@ class RobotModel:
             raise ValueError(f"{urdf}: the tool must run along the +z axis of {FLANGE_FRAME}")
         self.axes = [_revolute_axis(self.model.joints[j]) for j in range(1, self.model.njoints)]
         self._tool_weights: dict[str, np.ndarray] = {}
+        self._motion_weights: dict[tuple, np.ndarray] = {}
         self.capsules = self._load_capsules(urdf)
         self.tool_joint = self.model.frames[self.tip_frame].parentJoint
         # Tool points in the tool joint's frame, for motion bounds.
@@ -150,11 +152,17 @@ class RobotModel:
 
     def motion_weights(self, point_joint: int, points_local, from_joint: int = 0) -> np.ndarray:
         """Per-joint bounds [m/rad] on the motion of a rigid set of points (joint `point_joint`),
-        relative to the body of joint `from_joint`: |displacement| <= weights @ |dq|."""
-        weights = np.zeros(self.nq)
-        for j in range(from_joint + 1, point_joint + 1):
-            weights[j - 1] = max(self.reach_from_axis(j, point_joint, p) for p in points_local)
-        return weights
+        relative to the body of joint `from_joint`: |displacement| <= weights @ |dq|. Computed
+        once per set (the model is immutable; every checker's pairs ask for the same ones);
+        a copy."""
+        points = np.array(points_local, dtype=float).reshape(-1, 3)
+        key = (point_joint, points.tobytes(), from_joint)
+        if key not in self._motion_weights:
+            weights = np.zeros(self.nq)
+            for j in range(from_joint + 1, point_joint + 1):
+                weights[j - 1] = max(self.reach_from_axis(j, point_joint, p) for p in points)
+            self._motion_weights[key] = weights
+        return self._motion_weights[key].copy()
 
     def tool_motion_weights(self, which: str = "segment") -> np.ndarray:
         """motion_weights of the tool's base, tip or whole segment (computed once: the model is
@@ -174,7 +182,11 @@ class RobotModel:
     def tool_rotation_weights(self) -> np.ndarray:
         """Per-joint bounds on the turning of the tool axis: it turns by at most weights @ |dq|
         [rad]. Joints before the tool's joint count 1; the tool's own joint counts 0 when the
-        straight tool lies on its axis (joint 7 spins the needle about itself)."""
+        straight tool lies on its axis (joint 7 spins the needle about itself). A copy."""
+        return self._rotation_weights.copy()
+
+    @cached_property
+    def _rotation_weights(self) -> np.ndarray:
         weights = np.ones(self.nq)
         weights[self.tool_joint :] = 0.0
         tool_axis = self._tool_tip_local - self._tool_base_local
@@ -182,6 +194,12 @@ class RobotModel:
         own_axis = self.axes[self.tool_joint - 1]
         weights[self.tool_joint - 1] = 0.0 if abs(abs(tool_axis @ own_axis) - 1.0) < 1e-12 else 1.0
         return weights
+
+    @cached_property
+    def shoulder_height(self) -> float:
+        """z [m] of the shoulder (joint 2's origin) above the base, in every configuration."""
+        placements = self.model.jointPlacements
+        return float((placements[1] * placements[2]).translation[2])
 
     def within_limits(self, q: np.ndarray) -> bool:
         return bool(np.all(q >= self.lower) and np.all(q <= self.upper))
