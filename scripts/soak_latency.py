@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 from rcl_interfaces.srv import ListParameters
@@ -14,32 +15,45 @@ from soak_checks import REQUEST_TIMEOUT, ClientContext, run_clients
 
 from rcm_msgs.srv import PlanPath
 from rcm_planner.client import RcmPlannerClient
-from rcm_planner.core import PlanRequest, RcmPlanner
+from rcm_planner.conversions import constraint_from_msg, constraint_to_msg
+from rcm_planner.core import PlanRequest, RcmConstraint, RcmPlanner
 
 
-def latency_requests(pairs, count: int) -> list[PlanPath.Request]:
-    """`count` rrt_connect requests between the pairs, forwards and backwards."""
+def latency_requests(pairs, count: int, port: RcmConstraint | None = None) -> list:
+    """`count` rrt_connect requests between the pairs, forwards and backwards; with `port`, each
+    request carries it moved by i + 1 micrometres along each axis: a port the node has not met
+    (its checkers are built within the request)."""
     requests = []
     for i in range(count):
         start, goal = pairs[i % len(pairs)] if i % 2 == 0 else pairs[i % len(pairs)][::-1]
-        requests.append(
-            PlanPath.Request(
-                planner="rrt_connect", start=start.tolist(), goal=goal.tolist(), seed=i + 1
-            )
+        request = PlanPath.Request(
+            planner="rrt_connect", start=start.tolist(), goal=goal.tolist(), seed=i + 1
         )
+        if port is not None:
+            request.rcm = constraint_to_msg(replace(port, point=port.point + (i + 1) * 1e-6))
+        requests.append(request)
     return requests
 
 
-def timed_calls(client: RcmPlannerClient, requests) -> dict:
-    """Each request's latency [s] and the planning_time [s] its answer reports."""
-    latencies, planning_times, failures = [], [], []
+def timed_calls(client: RcmPlannerClient, requests, offline: RcmPlanner | None = None) -> dict:
+    """Each request's latency [s] and the planning_time [s] its answer reports; with `offline`,
+    each request is also planned in this process right after its answer (interleaved, so that
+    the machine's changing load weighs on both alike)."""
+    latencies, planning_times, offline_times, failures = [], [], [], []
     for request in requests:
         started = time.perf_counter()
         response = client.call(request, timeout=REQUEST_TIMEOUT)
         latencies.append(time.perf_counter() - started)
         planning_times.append(response.metrics.planning_time)
         failures += [] if response.success else [f"latency request: {response.message}"]
-    return {"latencies": latencies, "planning_times": planning_times, "failures": failures}
+        if offline is not None:
+            offline_times.append(offline_planning_time(request, offline))
+    return {
+        "latencies": latencies,
+        "planning_times": planning_times,
+        "offline_times": offline_times,
+        "failures": failures,
+    }
 
 
 def empty_round_trips(client: RcmPlannerClient, count: int) -> list[float]:
@@ -61,39 +75,47 @@ def empty_round_trips(client: RcmPlannerClient, count: int) -> list[float]:
         node.destroy_client(parameters)
 
 
-def offline_planning_times(requests) -> list[float]:
-    """The same requests planned in this process (the node's default settings)."""
-    planner = RcmPlanner()
-    times = []
-    for request in requests:
-        result = planner.plan(
-            PlanRequest(
-                planner=request.planner,
-                start=np.array(request.start),
-                goal=np.array(request.goal),
-                seed=request.seed,
-            )
+def offline_planning_time(request: PlanPath.Request, planner: RcmPlanner) -> float:
+    """The planning_time [s] of the same request planned in this process (the node's default
+    settings)."""
+    result = planner.plan(
+        PlanRequest(
+            planner=request.planner,
+            start=np.array(request.start),
+            goal=np.array(request.goal),
+            constraint=constraint_from_msg(request.rcm),
+            seed=request.seed,
         )
-        times.append(result.metrics.planning_time)
-    return times
+    )
+    return result.metrics.planning_time
+
+
+def _medians_ms(calls: dict) -> dict:
+    ms = 1e3
+    return {
+        "latency_ms": ms * statistics.median(calls["latencies"]),
+        "planning_time_ms": ms * statistics.median(calls["planning_times"]),
+        "offline_planning_time_ms": ms * statistics.median(calls["offline_times"]),
+    }
 
 
 def measure_latency(client, contexts: list[ClientContext], pairs, count: int) -> dict:
-    """One client's `count` requests (after as many to warm up), then every context's `count`
-    at once; medians in ms."""
+    """One client's `count` requests (after as many to warm up), the same requests each with a
+    port the node has not met, then every context's `count` at once; medians in ms."""
+    planner = RcmPlanner()
     requests = latency_requests(pairs, count)
-    timed_calls(client, requests)  # warm-up: the first requests of a client pay for discovery
-    single = timed_calls(client, requests)
+    new_ports = latency_requests(pairs, count, planner.default_constraint)
+    timed_calls(client, requests, planner)  # warm-up: a client's first requests pay discovery
+    single, new = timed_calls(client, requests, planner), timed_calls(client, new_ports, planner)
     empty = empty_round_trips(client, count)
     results, _ = run_clients(contexts, lambda k, each: timed_calls(each, requests))
-    failures = single["failures"] + [f for r in results for f in r["failures"]]
+    failures = single["failures"] + new["failures"] + [f for r in results for f in r["failures"]]
     ms = 1e3
     return {
         "failures": failures,
         "requests": count,
-        "latency_ms": ms * statistics.median(single["latencies"]),
-        "planning_time_ms": ms * statistics.median(single["planning_times"]),
-        "offline_planning_time_ms": ms * statistics.median(offline_planning_times(requests)),
+        **_medians_ms(single),
+        "new_port": _medians_ms(new),
         "empty_round_trip_ms": ms * statistics.median(empty) if empty else float("nan"),
         "concurrent_latency_ms": [
             ms * statistics.median(r["latencies"]) for r in results if "latencies" in r
@@ -107,11 +129,16 @@ def latency_summary(latency: dict) -> str:
     offline = latency["offline_planning_time_ms"]
     concurrent = latency["concurrent_latency_ms"]
     worst = max(concurrent, default=float("nan"))
+    new = latency["new_port"]
     return (
         f"1 client: median {single:.2f} ms for planning_time {planning:.2f} ms "
         f"({single - planning:+.2f} ms; an empty request to the node "
         f"{latency['empty_round_trip_ms']:.2f} ms; offline planning {offline:.2f} ms, "
-        f"{100 * (planning / offline - 1):+.0f} %); {len(concurrent)} at once: medians "
+        f"served {planning / offline:.2f}x offline); each with a port the node has not met: "
+        f"median {new['latency_ms']:.2f} ms for planning_time {new['planning_time_ms']:.2f} ms "
+        f"(offline {new['offline_planning_time_ms']:.2f} ms, served "
+        f"{new['planning_time_ms'] / new['offline_planning_time_ms']:.2f}x offline); "
+        f"{len(concurrent)} at once: medians "
         + ", ".join(f"{value:.2f}" for value in concurrent)
         + f" ms (worst {worst / single:.1f}x one client)"
     )

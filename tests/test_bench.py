@@ -62,22 +62,28 @@ def quick_run(tmp_path_factory):
     return out, json.loads((out / "bench.json").read_text())
 
 
-def test_quick_run_measures_every_planner_on_every_scene(quick_run):
+def test_quick_run_solves_every_scene_with_every_planner(quick_run):
+    """What the bench finds, not only its format: a planner that stops solving, a trajectory
+    that leaves the tolerance or a request with its own port that plans differently fails."""
     _, report = quick_run
     env = report["environment"]
     assert env["cpus"] >= 1 and env["python"] and env["versions"]["pin"] and env["date"]
     assert set(report["scenes"]) == {"seed_report", "seed_strict", "seed_patient"}
-    for scene in report["scenes"].values():
-        ours = scene["ours"]
-        assert set(ours["trials"]) == set(runner.OURS)
+    for scene, data in report["scenes"].items():
+        ours, tolerance = data["ours"], load_problem(scene).constraint.tolerance
+        assert set(ours["trials"]) == {*runner.OURS, runner.OWN_PORT, runner.NEW_PORT}
         for name, trials in ours["trials"].items():
             assert [t["seed"] for t in trials] == [1, 2, 3]
-            assert 0.0 <= ours["summaries"][name]["success_rate"] <= 1.0
-            for t in (t for t in trials if t["success"]):
+            assert ours["summaries"][name]["success_rate"] == 1.0, (scene, name, trials)
+            for t in trials:
                 for key in TRIAL_FIGURES:
                     assert np.isfinite(t[key]) and t[key] >= 0.0, (name, key)
                 # the phases are parts of the whole request
                 assert sum(t[key] for key in stats.PHASE_KEYS) <= t["planning_time"]
+                assert t["max_rcm_error"] <= tolerance and t["raw_certified"], (scene, name, t)
+        # the default port's value sent in the request is the same request
+        same = [t["path_length"] for t in ours["trials"][runner.OWN_PORT]]
+        assert same == [t["path_length"] for t in ours["trials"]["rrt_connect"]], scene
     assert report["ompl_skipped"] == "--no-ompl"
 
 
@@ -93,7 +99,10 @@ def test_quick_run_has_micro_benchmarks_harder_scenes_and_scaling(quick_run):
     for row in hard:
         problem = load_problem(row["path"])
         assert 0.002 <= problem.constraint.tolerance <= 0.010
-        assert "rrt (projection)" in row["trials"]
+        solving = ("rrt_connect", runner.OWN_PORT, runner.NEW_PORT, "rrt (projection)")
+        for name in solving:  # the rejecting seed planners are not expected to (bench.hard)
+            assert row["summaries"][name]["success_rate"] == 1.0, (row["scene"], name)
+            assert row["summaries"][name]["phase_setup"]["median"] > 0.0
     scaling = report["scaling"]
     assert [row["value"] for row in scaling["tolerance_mm"]] == [10, 1]
     assert [row["value"] for row in scaling["obstacles"]] == [0, 8]
@@ -116,7 +125,9 @@ def test_quick_run_writes_the_report_and_figures(quick_run):
         "## Harder scenes",
     ):
         assert heading in table
-    assert "| rrt_connect |" in table and "- rrt_connect solved" in table
+    assert "| rrt_connect |" in table and "- rrt_connect (new port) solved 4 of 4" in table
+    for stem in ("seed_report", "seed_strict", "seed_patient"):
+        assert f"- {stem}: a request with its own port takes" in table
     for stem in ("seed_report", "seed_strict", "seed_patient"):
         for key, *_ in plots.METRICS:
             png = out / f"{stem}_{key}.png"

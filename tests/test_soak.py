@@ -47,6 +47,7 @@ def test_short_soak_overlap_own_answers_time_limit_and_memory(planner, processes
     latency = report["latency"]
     assert latency["requests"] == 10 and len(latency["concurrent_latency_ms"]) == 4
     assert latency["planning_time_ms"] > 0 and latency["offline_planning_time_ms"] > 0
+    assert latency["new_port"]["planning_time_ms"] > 0  # answered with a port of its own
     assert report["time_limit"]["round_trip"] <= report["time_limit"]["allowed"]
     memory = report["memory"]
     assert memory["answered"] == 200 and memory["rss_kb_per_request"] < 16.0

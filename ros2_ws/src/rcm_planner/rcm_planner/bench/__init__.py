@@ -30,10 +30,13 @@ from .report import readme_table
 from .runner import (
     OMPL_MISSING,
     OURS,
+    OWN_PORT_PLANNER,
     SCENES,
     bench_ompl,
+    default_case,
     environment,
     make_planner,
+    own_port_trials,
     problem_checker,
     run_ompl,
     run_ours,
@@ -78,6 +81,9 @@ def _scene(
     planner = make_planner(scene, robot)
     print(f"{scene}: ours, {len(seeds)} trials", flush=True)
     ours = run_ours(planner, names, seeds, time_limit)
+    if OWN_PORT_PLANNER in names:
+        checker = problem_checker(planner)
+        ours.update(own_port_trials(planner, checker, default_case(planner), seeds, time_limit))
     summaries = {name: summarise(t) for name, t in ours.items()}
     for name, s in summaries.items():
         print(

@@ -15,6 +15,7 @@ import yaml
 from ..core import CheckSettings, RcmConstraint, RobotModel, ValidityChecker, native
 from ..core.requests import port_in_base
 
+HARD_BASE = "seed_strict"  # every check on; the scenes' planner serves their ports as requests
 TOLERANCE_MM = (2.0, 10.0)
 SEPARATION = (1.5, 3.0)  # rad between start and goal
 LINE_MISS = 0.050  # m: the straight joint line's worst RCM error at least this
@@ -92,7 +93,7 @@ def _write(directory: Path, name: str, constraint: RcmConstraint, start, goal) -
     rounded = [round(float(v), 12) for v in (*start, *goal)]
     data = {
         "name": name,
-        "base": "seed_strict",
+        "base": HARD_BASE,
         "rcm": {
             "point": constraint.point.round(9).tolist(),
             "outward_normal": constraint.outward_normal.round(12).tolist(),
@@ -160,16 +161,19 @@ def run_hard(
     robot, scenes: list[HardScene], seeds, time_limit: float, use_ompl: bool
 ) -> list[dict]:
     """Per scene: our planners' trials (and the projected seed planners') and OMPL's peer."""
-    from .runner import bench_ompl, make_planner, problem_checker, run_ours
+    from .runner import Case, bench_ompl, make_planner, own_port_trials, problem_checker, run_ours
     from .stats import summarise
 
     peer = next((c for c in bench_ompl.CONFIGS if c.name == OMPL_PEER), None) if use_ompl else None
+    served = make_planner(HARD_BASE, robot)  # a node's planner: each scene's port in the requests
     rows = []
     for scene in scenes:
         planner = make_planner(str(scene.path), robot)
         trials = run_ours(planner, HARD_OURS, seeds, time_limit)
         projected = run_ours(_projected_planner(planner), PROJECTED, seeds, time_limit)
         trials.update({f"{name} (projection)": t for name, t in projected.items()})
+        case = Case(planner.problem.start, planner.problem.goal)
+        trials.update(own_port_trials(served, problem_checker(planner), case, seeds, time_limit))
         if peer is not None:
             p = planner.problem
             trials[OMPL_PEER] = bench_ompl.run_trials(

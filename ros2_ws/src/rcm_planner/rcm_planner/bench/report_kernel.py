@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .hard import OMPL_PEER
+from .runner import NEW_PORT, OWN_PORT
 from .stats import PHASE_KEYS, stat
 
 
@@ -33,81 +34,124 @@ def phase_table(scenes: dict) -> list[str]:
     lines = [
         "## Where the whole request goes (medians, ms)",
         "",
-        "| scene | planner | whole request | search | shortcut | densify | timing | metrics |",
-        "|---|---|---|---|---|---|---|---|",
+        "| scene | planner | whole request | setup | search | shortcut | densify | timing | "
+        "metrics |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for scene, data in scenes.items():
         for name, s in data["ours"]["summaries"].items():
             cells = [stat(s, key, scale=1e3) for key in ("planning_time", *PHASE_KEYS)]
             lines.append(f"| {scene} | {name} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+    return [*lines, "", *own_port_sentences(scenes), ""]
 
 
-def _hard_row(row: dict) -> tuple[str, float | None]:
+def own_port_sentences(scenes: dict) -> list[str]:
+    """Per scene: what a request that carries its own port costs against one that uses the
+    planner's default (medians of the whole request)."""
+    lines = []
+    for scene, data in scenes.items():
+        s = data["ours"]["summaries"]
+        base = s.get("rrt_connect", {}).get("planning_time")
+        own, new = (s.get(key, {}).get("planning_time") for key in (OWN_PORT, NEW_PORT))
+        if not (base and own and new):
+            continue
+        setups = [stat(s[key], "phase_setup", scale=1e3) for key in ("rrt_connect", NEW_PORT)]
+        lines.append(
+            f"- {scene}: a request with its own port takes {own['median'] * 1e3:.3g} ms, "
+            f"{own['median'] / base['median']:.2f}x the request with the default port "
+            f"({base['median'] * 1e3:.3g} ms); with a port the planner has not met "
+            f"{new['median'] * 1e3:.3g} ms ({new['median'] / base['median']:.2f}x; setup "
+            f"{setups[1]} ms against {setups[0]} ms)."
+        )
+    return lines
+
+
+HARD_SERIES = (  # label in the report, trials key: the scene's port as default, then as requests
+    ("default port", "rrt_connect"),
+    ("own port", OWN_PORT),
+    ("new port", NEW_PORT),
+)
+
+
+def _ratio(peer: dict | None, ours: dict) -> float | None:
+    """OMPL's search time over our whole request (medians), when both solved."""
+    if not peer or not peer["search_time"] or not ours or not ours["planning_time"]:
+        return None
+    return peer["search_time"]["median"] / ours["planning_time"]["median"]
+
+
+def _hard_row(row: dict) -> tuple[str, dict[str, float | None]]:
     s, ompl = row["summaries"], row["summaries"].get(OMPL_PEER)
-    ours = s["rrt_connect"]["planning_time"]
-    peer = ompl["search_time"] if ompl else None
-    ratio = peer["median"] / ours["median"] if ours and peer else None
+    ratios = {label: _ratio(ompl, s.get(key)) for label, key in HARD_SERIES}
     cells = [
         row["scene"],
         f"{row['tolerance'] * 1e3:.1f}",
         f"{row['separation']:.2f}",
         f"{row['line_miss'] * 1e3:.0f}",
         f"{s['rrt_connect']['success_rate']:.0%}",
-        stat(s["rrt_connect"], "planning_time", scale=1e3),
+        *(stat(s[key], "planning_time", scale=1e3) if key in s else "-" for _, key in HARD_SERIES),
         f"{ompl['success_rate']:.0%}" if ompl else "-",
         stat(ompl, "search_time", scale=1e3) if ompl else "-",
-        f"{ratio:.1f}x" if ratio else "-",
+        *(f"{ratios[label]:.1f}x" if ratios[label] else "-" for label, _ in HARD_SERIES),
     ]
-    return "| " + " | ".join(cells) + " |", ratio
+    return "| " + " | ".join(cells) + " |", ratios
 
 
 def hard_section(rows: list[dict], target_ratio: float = 5.0) -> list[str]:
-    """The harder scenes: ours (whole request) against OMPL's atlas RRTConnect (its search
+    """The harder scenes: ours (whole request; the scene's port as the planner's default, and
+    sent in the requests to a node's planner) against OMPL's atlas RRTConnect (its search
     alone)."""
+    labels = [label for label, _ in HARD_SERIES]
     lines = [
         f"## Harder scenes ({len(rows)}, generated from a fixed seed: bench/hard.py)",
         "",
+        "rrt_connect's whole request with the scene's port as the planner's default (default "
+        "port), and as requests that carry it to a planner of the base scene: one that has met "
+        "the port (own port) or one that has not (new port: its checkers built in the request).",
+        "",
         "| scene | tolerance [mm] | start-goal [rad] | straight line off the RCM [mm] | "
         "rrt_connect success | "
-        "rrt_connect whole request [ms] | OMPL AT RRTConnect success | OMPL AT search [ms] "
-        "| OMPL / ours |",
-        "|---|---|---|---|---|---|---|---|---|",
+        + " | ".join(f"{label} [ms]" for label in labels)
+        + " | OMPL AT RRTConnect success | OMPL AT search [ms] | "
+        + " | ".join(f"OMPL / {label}" for label in labels)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * (2 * len(labels) + 2),
     ]
-    ratios = []
+    ratios = {label: [] for label in labels}
     for row in rows:
-        line, ratio = _hard_row(row)
+        line, found = _hard_row(row)
         lines.append(line)
-        ratios.append(ratio)
+        for label, ratio in found.items():
+            if ratio is not None:
+                ratios[label].append(ratio)
     return [
         *lines,
         "",
-        *_hard_sentences(rows, [r for r in ratios if r is not None], target_ratio),
+        *_hard_sentences(rows, ratios, target_ratio),
         "",
         *_rates_table(rows),
         "",
     ]
 
 
-def _hard_sentences(rows: list[dict], ratios: list[float], target: float) -> list[str]:
-    solved = [t["success"] for row in rows for t in row["trials"]["rrt_connect"]]
-    wholes = [
-        t["planning_time"] for row in rows for t in row["trials"]["rrt_connect"] if t["success"]
-    ]
-    lines = [
-        f"- rrt_connect solved {sum(solved)} of {len(solved)} trials; median whole request "
-        f"{np.median(wholes) * 1e3:.2f} ms."
-        if wholes
-        else "- rrt_connect solved no trial."
-    ]
-    if ratios:
+def _hard_sentences(rows: list[dict], ratios: dict[str, list[float]], target: float) -> list[str]:
+    lines = []
+    for label, key in HARD_SERIES:
+        trials = [t for row in rows for t in row["trials"].get(key, [])]
+        wholes = [t["planning_time"] for t in trials if t["success"]]
+        solved = f"rrt_connect ({label}) solved {len(wholes)} of {len(trials)} trials"
         lines.append(
-            f"- The whole request is at least {target:g}x faster than OMPL AT "
-            "RRTConnect's search on "
-            f"{sum(r >= target for r in ratios)} of {len(ratios)} scenes (smallest "
-            f"ratio {min(ratios):.1f}x, "
-            f"median {np.median(ratios):.1f}x)."
+            f"- {solved}; median whole request {np.median(wholes) * 1e3:.2f} ms."
+            if wholes
+            else f"- {solved}."
         )
+        found = ratios[label]
+        if found:
+            lines.append(
+                f"  Its whole request is at least {target:g}x faster than OMPL AT RRTConnect's "
+                f"search on {sum(r >= target for r in found)} of {len(found)} scenes (smallest "
+                f"ratio {min(found):.1f}x, median {np.median(found):.1f}x)."
+            )
     return lines
 
 

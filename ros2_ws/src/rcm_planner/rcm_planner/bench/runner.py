@@ -8,13 +8,16 @@ import os
 import platform
 import subprocess
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
+
+import numpy as np
 
 from ..core import (
     PlannerSettings,
     PlanRequest,
+    RcmConstraint,
     RcmPlanner,
     RobotModel,
     ValidityChecker,
@@ -32,6 +35,8 @@ except ImportError as error:  # optional dependency (requirements/python.txt)
 
 SCENES = ("seed_report", "seed_strict", "seed_patient")
 OURS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
+OWN_PORT_PLANNER = "rrt_connect"  # the planner whose requests also carry their own port
+OWN_PORT, NEW_PORT = f"{OWN_PORT_PLANNER} (own port)", f"{OWN_PORT_PLANNER} (new port)"
 
 
 def environment() -> dict:
@@ -91,13 +96,39 @@ def problem_checker(planner: RcmPlanner) -> ValidityChecker:
     return ValidityChecker(planner.robot, p.constraint, planner.checks, p.obstacles)
 
 
+@dataclass(frozen=True)
+class Case:
+    """What a trial plans: from start to goal, with the port the request carries (None: the
+    planner's default)."""
+
+    start: np.ndarray
+    goal: np.ndarray
+    constraint: RcmConstraint | None = None
+
+
+def default_case(planner: RcmPlanner) -> Case:
+    return Case(planner.problem.start, planner.problem.goal)
+
+
 def our_trial(
-    planner: RcmPlanner, checker: ValidityChecker, name: str, seed: int, time_limit: float
+    planner: RcmPlanner,
+    checker: ValidityChecker,
+    name: str,
+    seed: int,
+    time_limit: float,
+    case: Case | None = None,
 ) -> dict:
-    problem = planner.problem
+    """One request of `case` (default: the planner's problem); `checker` certifies the raw
+    path."""
+    case = case or default_case(planner)
     result = planner.plan(
         PlanRequest(
-            planner=name, start=problem.start, goal=problem.goal, seed=seed, time_limit=time_limit
+            planner=name,
+            start=case.start,
+            goal=case.goal,
+            constraint=case.constraint,
+            seed=seed,
+            time_limit=time_limit,
         )
     )
     trial = {
@@ -110,26 +141,31 @@ def our_trial(
         trial.update(result.metrics.as_dict())
     trial.update({f"phase_{phase}": seconds for phase, seconds in result.phases.items()})
     if result.search is not None and result.search.path is not None:
-        raw = result.search.path
-        metrics = path_metrics(
-            planner.robot.create_data(),
-            raw,
-            problem.goal,
-            problem.constraint.point,
-            planning_time=result.search_time,
-            iterations=result.search.iterations,
-            nodes=result.search.nodes,
-        )
-        trial.update(
-            raw_path_length=metrics.path_length,
-            raw_distance_to_goal=metrics.distance_to_goal,
-            raw_max_rcm_error=metrics.max_rcm_error,
-            raw_waypoints=len(raw),
-            raw_certified=all(checker.check_edge(a, b).ok for a, b in zip(raw[:-1], raw[1:])),
-        )
+        trial.update(_raw_figures(planner, checker, result, case))
     elif not result.success:
         trial["error"] = result.message
     return trial
+
+
+def _raw_figures(planner: RcmPlanner, checker: ValidityChecker, result, case: Case) -> dict:
+    """The search path's figures (what the seed measured: it had no shortcutting)."""
+    raw = result.search.path
+    metrics = path_metrics(
+        planner.robot.create_data(),
+        raw,
+        case.goal,
+        checker.constraint.point,
+        planning_time=result.search_time,
+        iterations=result.search.iterations,
+        nodes=result.search.nodes,
+    )
+    return {
+        "raw_path_length": metrics.path_length,
+        "raw_distance_to_goal": metrics.distance_to_goal,
+        "raw_max_rcm_error": metrics.max_rcm_error,
+        "raw_waypoints": len(raw),
+        "raw_certified": all(checker.check_edge(a, b).ok for a, b in zip(raw[:-1], raw[1:])),
+    }
 
 
 def run_ours(planner: RcmPlanner, names, seeds, time_limit: float) -> dict[str, list[dict]]:
@@ -141,6 +177,34 @@ def run_ours(planner: RcmPlanner, names, seeds, time_limit: float) -> dict[str, 
         name: [our_trial(planner, checker, name, seed, time_limit) for seed in seeds]
         for name in names
     }
+
+
+def own_port_trials(
+    planner: RcmPlanner, checker: ValidityChecker, case: Case, seeds, time_limit: float
+) -> dict[str, list[dict]]:
+    """The user's path: OWN_PORT_PLANNER requests that carry their own port (`checker`'s
+    constraint, as a new object) to `planner`.
+    - own port: the planner has met the port before (one warm-up request); its checkers are
+      kept by value, as for a client that sends its port with every request.
+    - new port: never met: the port moved by `seed` micrometres along each axis, each request a
+      new value (as a reachability map or a new patient), the planner's cache emptied first; its
+      checkers are built within the request (the setup phase)."""
+    port = checker.constraint
+    own = replace(case, constraint=replace(port))
+    planner.plan(PlanRequest(start=case.start, goal=case.goal, constraint=own.constraint, seed=1))
+    trials = {
+        OWN_PORT: [
+            our_trial(planner, checker, OWN_PORT_PLANNER, seed, time_limit, own) for seed in seeds
+        ],
+        NEW_PORT: [],
+    }
+    for seed in seeds:
+        planner.ports.clear()
+        new = replace(case, constraint=replace(port, point=port.point + seed * 1e-6))
+        trials[NEW_PORT].append(
+            our_trial(planner, checker, OWN_PORT_PLANNER, seed, time_limit, new)
+        )
+    return trials
 
 
 def optimizing_budget(our_summary: dict | None, time_limit: float) -> float:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-PHASE_KEYS = ("phase_search", "phase_shortcut", "phase_densify", "phase_timing", "phase_metrics")
+PHASE_KEYS = (
+    "phase_setup",
+    "phase_search",
+    "phase_shortcut",
+    "phase_densify",
+    "phase_timing",
+    "phase_metrics",
+)
 SUMMARY_KEYS = PHASE_KEYS + (
     "search_time",
     "planning_time",
