@@ -82,8 +82,7 @@ def _scene(
     print(f"{scene}: ours, {len(seeds)} trials", flush=True)
     ours = run_ours(planner, names, seeds, time_limit)
     if OWN_PORT_PLANNER in names:
-        checker = problem_checker(planner)
-        ours.update(own_port_trials(planner, checker, default_case(planner), seeds, time_limit))
+        ours.update(own_port_trials(planner, default_case(planner, True), seeds, time_limit))
     summaries = {name: summarise(t) for name, t in ours.items()}
     for name, s in summaries.items():
         print(

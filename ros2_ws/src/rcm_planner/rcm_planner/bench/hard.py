@@ -172,8 +172,8 @@ def run_hard(
         trials = run_ours(planner, HARD_OURS, seeds, time_limit)
         projected = run_ours(_projected_planner(planner), PROJECTED, seeds, time_limit)
         trials.update({f"{name} (projection)": t for name, t in projected.items()})
-        case = Case(planner.problem.start, planner.problem.goal)
-        trials.update(own_port_trials(served, problem_checker(planner), case, seeds, time_limit))
+        case = Case(planner.problem.start, planner.problem.goal, planner.default_constraint)
+        trials.update(own_port_trials(served, case, seeds, time_limit))
         if peer is not None:
             p = planner.problem
             trials[OMPL_PEER] = bench_ompl.run_trials(

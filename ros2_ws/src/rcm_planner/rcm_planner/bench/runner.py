@@ -106,20 +106,17 @@ class Case:
     constraint: RcmConstraint | None = None
 
 
-def default_case(planner: RcmPlanner) -> Case:
-    return Case(planner.problem.start, planner.problem.goal)
+def default_case(planner: RcmPlanner, with_port: bool = False) -> Case:
+    """The planner's problem; with_port: its port in the request."""
+    problem = planner.problem
+    return Case(problem.start, problem.goal, problem.constraint if with_port else None)
 
 
 def our_trial(
-    planner: RcmPlanner,
-    checker: ValidityChecker,
-    name: str,
-    seed: int,
-    time_limit: float,
-    case: Case | None = None,
+    planner: RcmPlanner, name: str, seed: int, time_limit: float, case: Case | None = None
 ) -> dict:
-    """One request of `case` (default: the planner's problem); `checker` certifies the raw
-    path."""
+    """One request of `case` (default: the planner's problem); the raw path is judged by the
+    planner's checker of the request's port (its whole tolerance)."""
     case = case or default_case(planner)
     result = planner.plan(
         PlanRequest(
@@ -141,6 +138,7 @@ def our_trial(
         trial.update(result.metrics.as_dict())
     trial.update({f"phase_{phase}": seconds for phase, seconds in result.phases.items()})
     if result.search is not None and result.search.path is not None:
+        checker = planner.checker(planner.request_constraint(case.constraint))
         trial.update(_raw_figures(planner, checker, result, case))
     elif not result.success:
         trial["error"] = result.message
@@ -169,41 +167,33 @@ def _raw_figures(planner: RcmPlanner, checker: ValidityChecker, result, case: Ca
 
 
 def run_ours(planner: RcmPlanner, names, seeds, time_limit: float) -> dict[str, list[dict]]:
-    checker = problem_checker(planner)
     planner.plan(
         PlanRequest(start=planner.problem.start, goal=planner.problem.goal, seed=1)
     )  # warm-up
-    return {
-        name: [our_trial(planner, checker, name, seed, time_limit) for seed in seeds]
-        for name in names
-    }
+    return {name: [our_trial(planner, name, seed, time_limit) for seed in seeds] for name in names}
 
 
 def own_port_trials(
-    planner: RcmPlanner, checker: ValidityChecker, case: Case, seeds, time_limit: float
+    planner: RcmPlanner, case: Case, seeds, time_limit: float
 ) -> dict[str, list[dict]]:
-    """The user's path: OWN_PORT_PLANNER requests that carry their own port (`checker`'s
-    constraint, as a new object) to `planner`.
+    """The user's path: OWN_PORT_PLANNER requests that carry their own port (`case.constraint`,
+    as a new object) to `planner`.
     - own port: the planner has met the port before (one warm-up request); its checkers are
       kept by value, as for a client that sends its port with every request.
     - new port: never met: the port moved by `seed` micrometres along each axis, each request a
       new value (as a reachability map or a new patient), the planner's cache emptied first; its
       checkers are built within the request (the setup phase)."""
-    port = checker.constraint
+    port = case.constraint
     own = replace(case, constraint=replace(port))
     planner.plan(PlanRequest(start=case.start, goal=case.goal, constraint=own.constraint, seed=1))
     trials = {
-        OWN_PORT: [
-            our_trial(planner, checker, OWN_PORT_PLANNER, seed, time_limit, own) for seed in seeds
-        ],
+        OWN_PORT: [our_trial(planner, OWN_PORT_PLANNER, seed, time_limit, own) for seed in seeds],
         NEW_PORT: [],
     }
     for seed in seeds:
         planner.ports.clear()
         new = replace(case, constraint=replace(port, point=port.point + seed * 1e-6))
-        trials[NEW_PORT].append(
-            our_trial(planner, checker, OWN_PORT_PLANNER, seed, time_limit, new)
-        )
+        trials[NEW_PORT].append(our_trial(planner, OWN_PORT_PLANNER, seed, time_limit, new))
     return trials
 
 
