@@ -74,7 +74,10 @@ def soak(
 ) -> dict:
     """Warm-up, overlapping and concurrent clients, one time-limited request, then `requests`
     measured sequential ones. report["failures"] is empty when every check passed."""
-    report: dict = {"warmup": run_requests(client, range(warmup), alive)}
+    report: dict = {
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "warmup": run_requests(client, range(warmup), alive),
+    }
     pairs = motion_pairs(client, clients)
     contexts = [ClientContext(f"soak_client_{k}") for k in range(clients)]
     try:
@@ -90,7 +93,9 @@ def soak(
     report["memory"] = check_memory(pid, client, requests, max_rss_kb_per_request, alive, progress)
     final = client.call(make_request(0), timeout=REQUEST_TIMEOUT)
     report["final"] = {"failures": [] if final.success else [f"then: {final.message}"]}
-    report["failures"] = [f for part in report.values() for f in part["failures"]]
+    report["failures"] = [
+        f for part in report.values() if isinstance(part, dict) for f in part["failures"]
+    ]
     return report
 
 

@@ -143,7 +143,21 @@ void bind_checks(nb::module_& m) {
              return nb::make_tuple(to_numpy(std::vector<double>(kin.flange.translation.data(),
                                                                 kin.flange.translation.data() + 3), {3}),
                                    to_numpy(std::vector<double>(kin.tip.data(), kin.tip.data() + 3), {3}));
-           }, "Tool base (flange) and needle tip positions [m] at q.");
+           }, "Tool base (flange) and needle tip positions [m] at q.")
+      .def("tools", [](const Model& model, const Array& path_array) {
+             const Path qs = path(path_array, "path");
+             std::vector<double> bases(3 * qs.size()), tips(3 * qs.size());
+             {
+               nb::gil_scoped_release release;
+               Kinematics kin;
+               for (size_t i = 0; i < qs.size(); ++i) {
+                 kin.update(model, qs[i], false);
+                 Eigen::Map<Vec3>{&bases[3 * i]} = kin.flange.translation;
+                 Eigen::Map<Vec3>{&tips[3 * i]} = kin.tip;
+               }
+             }
+             return nb::make_tuple(to_numpy(bases, {qs.size(), 3}), to_numpy(tips, {qs.size(), 3}));
+           }, "path"_a, "Tool bases and needle tips [m] of an (n, 7) path: two (n, 3) arrays.");
 
   nb::class_<Checker>(m, "Checker", "Every check of one problem (immutable, thread-safe).")
       .def(nb::new_(&make_checker), "model"_a, "point"_a, "outward_normal"_a, "tolerance"_a,

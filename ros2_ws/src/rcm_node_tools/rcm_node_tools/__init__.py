@@ -43,6 +43,22 @@ class AlreadyRunning(RuntimeError):
     """Another instance serves what this node would serve, in the same ROS domain."""
 
 
+def spin_until_done(executor, future, timeout: float) -> bool:
+    """Spins `executor` until `future` is done (by a callback of that executor: a service or
+    action answer) or `timeout` [s] passed; whether it is done. rclpy's
+    Executor.spin_until_future_complete adds a done callback to the future at every spin, and each
+    stays behind as a task of the executor: every later wait of a long-lived client gets slower
+    (measured: a client's median plan request from 6 to 10 ms over 180 requests; ros2/rclpy#1702).
+    This adds nothing."""
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            break
+        executor.spin_once(timeout_sec=left)
+    return future.done()
+
+
 def servers_of(node, service: str) -> list[str]:
     """The nodes on the graph that serve `service` (an action's: its send_goal service)."""
     found = []
@@ -76,8 +92,7 @@ def answers(context, node_name: str, timeout: float = LIVENESS_TIMEOUT) -> bool:
         if not client.wait_for_service(timeout_sec=timeout):
             return False
         future = client.call_async(ListParameters.Request(depth=1))
-        executor.spin_until_future_complete(future, timeout_sec=timeout)
-        return future.done()
+        return spin_until_done(executor, future, timeout)
     finally:
         executor.shutdown()
         helper.destroy_node()

@@ -36,6 +36,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
+from rcm_node_tools import spin_until_done
 from rcm_node_tools.qos import SERVICES
 
 from .conversions import constraint_to_msg, positions_by_name
@@ -122,8 +123,7 @@ class RcmPlannerClient:
     def spin_until(self, future, timeout: float) -> bool:
         """Spins this client's node until `future` (e.g. of your own client on `node`) is done
         or `timeout` [s] passed; whether it is done."""
-        self._executor.spin_until_future_complete(future, timeout_sec=timeout)
-        return future.done()
+        return spin_until_done(self._executor, future, timeout)
 
     def wait_for_server(self, timeout: float = 10.0) -> bool:
         """Both services (one node serves them)."""
@@ -203,8 +203,7 @@ class RcmPlannerClient:
             PortMap.Request: (self._port_map_client, PORT_MAP_SERVICE),
         }.get(type(request), (self._client, SERVICE))
         future = client.call_async(request)
-        self._executor.spin_until_future_complete(future, timeout_sec=timeout)
-        if not future.done():
+        if not spin_until_done(self._executor, future, timeout):
             client.remove_pending_request(future)
             raise TimeoutError(f"{name} did not answer within {timeout:g} s")
         return Response(future.result())

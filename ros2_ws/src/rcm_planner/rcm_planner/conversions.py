@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import array
+
 import numpy as np
-from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Vector3
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -54,19 +55,23 @@ def positions_by_name(names, positions, joint_names) -> np.ndarray | None:
     return q if np.all(np.isfinite(q)) else None
 
 
-def duration(seconds: float) -> Duration:
-    nanoseconds = int(round(seconds * 1e9))
-    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+def _doubles(row: np.ndarray) -> array.array:
+    return array.array("d", np.ascontiguousarray(row, dtype=float).tobytes())
 
 
 def trajectory_to_msg(trajectory: TimedTrajectory, joint_names) -> JointTrajectory:
+    """The message of a trajectory. Fields are set on default points, from array.array('d')s:
+    the generated keyword constructor and a list's per-value Python checks cost more than the
+    plan itself for a 71-point trajectory."""
     msg = JointTrajectory(joint_names=list(joint_names))
-    msg.points = [
-        JointTrajectoryPoint(
-            positions=q.tolist(), velocities=v.tolist(), time_from_start=duration(t)
-        )
-        for t, q, v in zip(trajectory.times, trajectory.positions, trajectory.velocities)
-    ]
+    nanoseconds = np.rint(np.asarray(trajectory.times, dtype=float) * 1e9).astype(np.int64)
+    points = []
+    for ns, q, v in zip(nanoseconds.tolist(), trajectory.positions, trajectory.velocities):
+        point = JointTrajectoryPoint()
+        point.positions, point.velocities = _doubles(q), _doubles(v)
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(ns, 1_000_000_000)
+        points.append(point)
+    msg.points = points
     return msg
 
 

@@ -2,8 +2,8 @@
 tf2_msgs is installed, its port frame) and the markers.
 
 The trajectory and the constraint go out before the response, so a client that subscribes once it
-has its answer gets its own plan. The markers (forward kinematics of every point and a few
-messages: about a millisecond) and anything else that can wait go to a worker thread that runs
+has its answer gets its own plan. The markers (the kernel's forward kinematics of every point
+and a few messages) and anything else that can wait go to a worker thread that runs
 them in order after the response: a client waits only for what it asked for."""
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from rcm_msgs.msg import RcmConstraint as RcmConstraintMsg
 from rcm_node_tools.qos import LATCHED
 
 from .conversions import constraint_to_msg
+from .core.native import native_model
 from .markers import plan_markers
 from .port_frame import TF2_INSTALLED, PortFramePublisher
 
@@ -66,6 +67,7 @@ class PlanPublisher:
         self._port_frame = PortFramePublisher(node, LATCHED) if TF2_INSTALLED else None
         self._constraint: RcmConstraintMsg | None = None
         self._plan_markers = MarkerArray()
+        self._plans = 0  # plans shown so far (their markers in that order, the superseded skipped)
         self.later = Deferred("plan_publisher", node.get_logger().error)
 
     def constraint(self, constraint) -> None:
@@ -86,7 +88,10 @@ class PlanPublisher:
         with self._order:
             self.constraint(constraint)
             self._trajectory_pub.publish(trajectory)
-            self.later(self._show_plan, timed.positions, trajectory.header.stamp, constraint)
+            self._plans += 1
+            self.later(
+                self._show_plan, self._plans, timed.positions, trajectory.header.stamp, constraint
+            )
 
     def scene(self, constraint, stamp) -> None:
         """The markers before any plan: the port and the scene."""
@@ -96,9 +101,10 @@ class PlanPublisher:
         """A new port map: the markers again, with it."""
         self.later(self._show, None)
 
-    def _show_plan(self, positions: np.ndarray, stamp, constraint) -> None:
-        data = self._robot.create_data()
-        tips = np.array([data.tool(q)[1] for q in positions])
+    def _show_plan(self, number: int, positions: np.ndarray, stamp, constraint) -> None:
+        if number != self._plans:  # a later plan's markers are queued: only the last one shows
+            return
+        tips = native_model(self._robot).tools(np.ascontiguousarray(positions, dtype=float))[1]
         self._show(
             plan_markers(
                 constraint,

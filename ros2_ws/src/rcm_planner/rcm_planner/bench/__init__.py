@@ -26,6 +26,7 @@ from pathlib import Path
 from ..core import PLANNER_NAMES, RobotModel
 from .hard import hard_scenes, run_hard
 from .micro import micro_benchmarks
+from .readme import without_trials
 from .report import readme_table
 from .runner import (
     OMPL_MISSING,
@@ -164,6 +165,8 @@ def main(args) -> int:
         report["ompl_warnings"] = bench_ompl.logged_messages(out / "ompl.log")
     report["elapsed"] = time.perf_counter() - started
     (out / "bench.json").write_text(json.dumps(report, indent=1, default=float))
+    summary = json.dumps(without_trials(report), separators=(",", ":"), default=float)
+    (out / "bench_summary.json").write_text(summary)  # the README's numbers: bench.readme
     text = readme_table(report)
     (out / "README_table.md").write_text(text)
     from . import plots  # matplotlib only when the run got this far

@@ -80,7 +80,7 @@ def _ratio(peer: dict | None, ours: dict) -> float | None:
     return peer["search_time"]["median"] / ours["planning_time"]["median"]
 
 
-def _hard_row(row: dict) -> tuple[str, dict[str, float | None]]:
+def hard_row(row: dict) -> tuple[str, dict[str, float | None]]:
     s, ompl = row["summaries"], row["summaries"].get(OMPL_PEER)
     ratios = {label: _ratio(ompl, s.get(key)) for label, key in HARD_SERIES}
     cells = [
@@ -119,7 +119,7 @@ def hard_section(rows: list[dict], target_ratio: float = 5.0) -> list[str]:
     ]
     ratios = {label: [] for label in labels}
     for row in rows:
-        line, found = _hard_row(row)
+        line, found = hard_row(row)
         lines.append(line)
         for label, ratio in found.items():
             if ratio is not None:
@@ -127,23 +127,33 @@ def hard_section(rows: list[dict], target_ratio: float = 5.0) -> list[str]:
     return [
         *lines,
         "",
-        *_hard_sentences(rows, ratios, target_ratio),
+        *hard_sentences(rows, ratios, target_ratio),
         "",
         *_rates_table(rows),
         "",
     ]
 
 
-def _hard_sentences(rows: list[dict], ratios: dict[str, list[float]], target: float) -> list[str]:
+def _solved(summaries: list[dict]) -> tuple[int, int, list[float]]:
+    """Solved and run trials over scenes, and the scenes' median whole requests [s] (the
+    search's for OMPL)."""
+    solved = sum(round(s["success_rate"] * s["trials"]) for s in summaries)
+    times = [s.get("planning_time") or s.get("search_time") for s in summaries]
+    return solved, sum(s["trials"] for s in summaries), [t["median"] for t in times if t]
+
+
+def hard_sentences(rows: list[dict], ratios: dict[str, list[float]], target: float) -> list[str]:
     lines = []
     for label, key in HARD_SERIES:
-        trials = [t for row in rows for t in row["trials"].get(key, [])]
-        wholes = [t["planning_time"] for t in trials if t["success"]]
-        solved = f"rrt_connect ({label}) solved {len(wholes)} of {len(trials)} trials"
+        solved, trials, medians = _solved(
+            [r["summaries"][key] for r in rows if key in r["summaries"]]
+        )
+        head = f"- rrt_connect ({label}) solved {solved} of {trials} trials"
         lines.append(
-            f"- {solved}; median whole request {np.median(wholes) * 1e3:.2f} ms."
-            if wholes
-            else f"- {solved}."
+            f"{head}; whole request {np.median(medians) * 1e3:.2f} ms (median of the scenes' "
+            f"medians, {min(medians) * 1e3:.2f} to {max(medians) * 1e3:.2f} ms)."
+            if medians
+            else f"{head}."
         )
         found = ratios[label]
         if found:
@@ -158,14 +168,12 @@ def _hard_sentences(rows: list[dict], ratios: dict[str, list[float]], target: fl
 def _rates_table(rows: list[dict]) -> list[str]:
     names = list(rows[0]["summaries"]) if rows else []
     lines = [
-        "| planner | success over the harder scenes | whole request [ms] (median of solved) |",
+        "| planner | success over the harder scenes | whole request [ms] (median of the scenes' "
+        "medians) |",
         "|---|---|---|",
     ]
     for name in names:
-        trials = [t for row in rows for t in row["trials"][name]]
-        times = [t.get("planning_time", t.get("search_time")) for t in trials if t["success"]]
-        median = f"{np.median(times) * 1e3:.3g}" if times else "-"
-        lines.append(
-            f"| {name} | {sum(t['success'] for t in trials) / len(trials):.0%} | {median} |"
-        )
+        solved, trials, medians = _solved([row["summaries"][name] for row in rows])
+        median = f"{np.median(medians) * 1e3:.3g}" if medians else "-"
+        lines.append(f"| {name} | {solved / trials:.0%} | {median} |")
     return lines

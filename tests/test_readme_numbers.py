@@ -1,0 +1,35 @@
+"""The README's measured numbers are the committed runs' (docs/bench_summary.json from `rcm bench`,
+docs/soak_latency.json from scripts/soak.py, put in by scripts/readme_numbers.py): regenerated
+here and compared, so an edit by hand or a stale table fails."""
+
+import json
+import sys
+from pathlib import Path
+
+from rcm_planner.bench.readme import BENCH_BLOCK, block, excerpt
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import readme_numbers  # noqa: E402
+
+
+def test_the_readme_states_the_committed_benchmark_run():
+    summary = json.loads(readme_numbers.BENCH.read_text())
+    readme = (ROOT / "README.md").read_text()
+    assert block(readme, BENCH_BLOCK) == excerpt(summary), "run scripts/readme_numbers.py"
+
+
+def test_the_readme_states_the_committed_soak_latency():
+    latency = json.loads(readme_numbers.SOAK.read_text())
+    readme = (ROOT / "README.md").read_text()
+    expected = readme_numbers.soak_excerpt(latency)
+    assert block(readme, readme_numbers.SOAK_BLOCK) == expected, "run scripts/readme_numbers.py"
+
+
+def test_the_summary_is_a_full_run_of_every_scene():
+    summary = json.loads(readme_numbers.BENCH.read_text())
+    settings = summary["settings"]
+    assert not settings["quick"] and settings["trials"] >= 30 and "ompl" in settings
+    assert set(summary["scenes"]) >= {"seed_report", "seed_strict", "seed_patient"}
+    assert len(summary["hard"]) >= 20
