@@ -393,16 +393,3 @@ def test_grazing_edges_and_joint_limits_give_the_references_statuses():
         reference, kernel = scene_checker("strict").check_edge(q0, q1), strict.check_edge(q0, q1)
         assert kernel.reason == reference.reason == "joint limits"
         assert kernel.failure.message() == reference.failure.message()
-
-
-def test_tool_points_of_a_path_match_the_reference():
-    """Model.tools (the plan markers' tip path) against the Python model's kinematics."""
-    from rcm_planner.core.native import native_model
-
-    path = np.random.default_rng(5).uniform(ROBOT.lower, ROBOT.upper, size=(50, 7))
-    bases, tips = native_model(ROBOT).tools(path)
-    data = ROBOT.create_data()
-    expected = np.array([np.concatenate(data.tool(q)) for q in path])
-    np.testing.assert_allclose(np.hstack([bases, tips]), expected, rtol=0, atol=1e-12)
-    with pytest.raises(ValueError, match="path"):
-        native_model(ROBOT).tools(np.zeros((3, 6)))

@@ -107,3 +107,16 @@ def test_motion_bounds_hold_for_random_small_motions(robot):
         assert math.acos(min(1.0, axis0 @ axis1)) <= turn @ np.abs(dq) + 1e-9
     # Joint 7 spins the needle about its own axis: it cannot move the tool segment.
     assert weights[6] == 0.0 and turn[6] == 0.0
+
+
+def test_tool_points_of_a_path_match_the_reference(robot):
+    """Model.tools (the plan markers' tip path) against the Python model's kinematics."""
+    from rcm_planner.core.native import native_model
+
+    path = np.random.default_rng(5).uniform(robot.lower, robot.upper, size=(50, 7))
+    bases, tips = native_model(robot).tools(path)
+    data = robot.create_data()
+    expected = np.array([np.concatenate(data.tool(q)) for q in path])
+    np.testing.assert_allclose(np.hstack([bases, tips]), expected, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="path"):
+        native_model(robot).tools(np.zeros((3, 6)))
