@@ -6,9 +6,10 @@ namespace rcm {
 
 namespace {
 
-// rotation * (rotation by the angle of cosine c and sine s about a unit axis); about z (every
-// iiwa joint) only the first two columns mix.
-Mat3 rotated(const Mat3& rotation, const Vec3& axis, double c, double s) {
+// rotation * (rotation by angle about a unit axis); about z (every iiwa joint) only the first two
+// columns mix.
+Mat3 rotated(const Mat3& rotation, const Vec3& axis, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
   if (axis.x() == 0.0 && axis.y() == 0.0 && axis.z() == 1.0) {
     Mat3 r;
     r.col(0) = c * rotation.col(0) + s * rotation.col(1);
@@ -16,9 +17,7 @@ Mat3 rotated(const Mat3& rotation, const Vec3& axis, double c, double s) {
     r.col(2) = rotation.col(2);
     return r;
   }
-  Mat3 cross;
-  cross << 0.0, -axis.z(), axis.y(), axis.z(), 0.0, -axis.x(), -axis.y(), axis.x(), 0.0;
-  return rotation * (c * Mat3::Identity() + s * cross + (1.0 - c) * axis * axis.transpose());
+  return rotation * Eigen::AngleAxisd(angle, axis).toRotationMatrix();
 }
 
 }  // namespace
@@ -27,8 +26,7 @@ void Kinematics::update(const Model& model, const VecQ& q, bool with_capsules) {
   joints[0] = Pose{};
   for (int k = 0; k < kJoints; ++k) {
     const Pose placed = joints[k] * model.joint_placements[k];
-    joints[k + 1] = {rotated(placed.rotation, model.axes[k], std::cos(q[k]), std::sin(q[k])),
-                     placed.translation};
+    joints[k + 1] = {rotated(placed.rotation, model.axes[k], q[k]), placed.translation};
   }
   const Pose& last = joints[kJoints];
   flange = last * model.flange;
