@@ -90,6 +90,9 @@ def test_inspect_reports_topics_rcm_and_tracking_errors(tmp_path, capsys):
 def test_cli_gives_clear_errors_for_bad_input(tmp_path, capsys):
     write_sample(tmp_path / "bag")
     assert rcm(["inspect", str(tmp_path / "nothing")]) == 1
+    assert rcm(["inspect", str(tmp_path)]) == 1  # the bag is below it
+    (tmp_path / "notes.txt").write_text("not a bag")
+    assert rcm(["replay", str(tmp_path / "notes.txt")]) == 1
     assert rcm(["inspect", str(tmp_path / "bag"), "--problem", "no_such_problem"]) == 2
     assert rcm(["replay", str(tmp_path / "bag"), "--rate", "0"]) == 2
     assert rcm(["replay", str(tmp_path / "bag"), "--start-offset", "99"]) == 2
@@ -98,7 +101,11 @@ def test_cli_gives_clear_errors_for_bad_input(tmp_path, capsys):
         == 2
     )
     errors = capsys.readouterr().err
-    assert "not a bag directory" in errors and "no_such_problem" in errors and "--rate" in errors
+    assert f"{tmp_path / 'nothing'}: no such file or directory" in errors
+    below = f"{tmp_path}: no .mcap file in this directory; the bags below it: {tmp_path / 'bag'}"
+    assert below in errors
+    assert "notes.txt: not a bag directory or .mcap file" in errors
+    assert "no_such_problem" in errors and "--rate" in errors
     assert "past the end" in errors and "not in the bag: /nope" in errors
     with pytest.raises(SystemExit):
         rcm(["bag"])  # a maintenance command is required

@@ -18,6 +18,7 @@ import yaml
 
 from iiwa_needle_description import START_POSE, named_pose
 from rcm_planner import cli
+from rcm_planner.core.check_rows import KINDS
 from rcm_planner.recorder_settings import DEFAULT_TOPICS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,10 +48,38 @@ def test_every_option_says_what_it_does_and_its_default():
             assert action.help, f"{prog} {action.dest}: no help"
             if action.default not in (None, False, argparse.SUPPRESS):
                 shown = formatter._get_help_string(action)
-                assert "default" in shown, f"{prog} {action.dest}: default {action.default!r}"
+                says = "default" in shown or (action.default == "" and "''" in shown)
+                assert says, f"{prog} {action.dest}: default {action.default!r}"
     assert "output directory (default: out/demo)" in " ".join(
         commands["rcm demo"].format_help().split()
     )
+
+
+def test_every_command_says_what_it_does_and_each_default_once():
+    for prog, command in _commands(cli.build_parser()):
+        assert command.description, f"{prog}: --help has no line saying what it does"
+        formatter = cli.HelpFormatter(prog)
+        for action in (a for a in command._actions if a.help):
+            shown = formatter._expand_help(action)
+            assert shown.count("(default") <= 1 and "(default: )" not in shown, (prog, shown)
+
+
+@pytest.mark.parametrize(
+    "arguments, not_applying",
+    [
+        (["--needle", "outside"], {"rcm": "the needle is outside", "port_crossing": "outside"}),
+        (["--problem", "seed_report"], {"self_collision": "checks.self_collision is off"}),
+        ([], {}),  # through the port in the default scene: every check applies
+    ],
+)
+def test_check_lists_every_check_and_why_one_does_not_apply(capsys, arguments, not_applying):
+    cli.main(["check", *arguments])
+    lines = capsys.readouterr().out.splitlines()[1:]
+    assert sorted(line.split()[1].rstrip(":") for line in lines) == sorted(KINDS)
+    marked = {line.split()[1].rstrip(":"): line for line in lines if line.startswith("  n/a")}
+    for name, why in not_applying.items():
+        assert why in marked[name], marked
+    assert bool(marked) == bool(not_applying)
 
 
 def test_one_default_scene_the_planner_nodes(capsys):

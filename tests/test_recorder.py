@@ -199,7 +199,7 @@ def test_killed_recorder_leaves_a_bag_that_repair_finishes(tmp_path, processes, 
     growth = FileGrowth(bag / "killed_0.mcap")
     ros.wait(lambda: growth() >= 2, "two flushes to keep", watch=[stream, node])
     assert rcm(["bag", "repair", str(bag)]) == 1  # not while it is being recorded
-    with pytest.raises(BagError, match="is being recorded"):
+    with pytest.raises(BagError, match="is being recorded.*~/stop service"):
         BagReader(bag)
     published_at_kill = seen[-1]
     os.killpg(node.pid, signal.SIGKILL)

@@ -2,7 +2,8 @@
 
 # Wall-clock planning time [s], including post-processing.
 float64 planning_time
-# Planner iterations (samples drawn).
+# Planner iterations: samples drawn (0: the search connected start and goal directly; an
+# insertion: those of its free-space phases).
 uint32 iterations
 # Nodes in the search tree(s) at the end.
 uint32 nodes

@@ -24,12 +24,28 @@ from .bag.cli import add_bag_commands
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """--help shows each option's default, unless it has none worth showing (None, off)."""
+    """--help shows each option's default, unless it has none worth showing (None, off, an
+    empty string: its help says what that means) or its help already says it."""
 
     def _get_help_string(self, action):
-        if action.default in (None, False) or action.default is argparse.SUPPRESS:
+        if action.default in (None, False, "") or action.default is argparse.SUPPRESS:
+            return action.help
+        if "(default" in (action.help or ""):
             return action.help
         return super()._get_help_string(action)
+
+
+def _describe(commands: argparse._SubParsersAction) -> None:
+    """Every subcommand's --help opens with what it does (its line in `rcm --help`), and so do
+    theirs (`rcm bag repair`)."""
+    for choice in commands._choices_actions:
+        command = commands.choices[choice.dest]
+        command.formatter_class = HelpFormatter
+        if not command.description:
+            command.description = choice.help
+        for action in command._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                _describe(action)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,8 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_service.add_commands(commands, formatter)
     ports.add_command(commands, formatter, cli_offline.default_problem())
     add_bag_commands(commands)
-    for subparser in commands.choices.values():
-        subparser.formatter_class = formatter
+    _describe(commands)
     return parser
 
 

@@ -14,10 +14,15 @@ def default_problem() -> str:
     return PlannerSettings.load().problem
 
 
-def _print_report(title: str, report) -> None:
+def _print_report(title: str, report, checker=None) -> None:
+    """The report's checks; with `checker`, also every check it does not evaluate, and why."""
+    from .core.check_scope import unchecked
+
     print(f"{title}: {'VALID' if report.ok else 'INVALID'}")
     for value in report.values:
         print(f"  {'ok  ' if value.ok else 'FAIL'} {value}")
+    for name, why in unchecked(checker) if checker is not None else ():
+        print(f"  n/a  {name}: {why}")
 
 
 def self_test() -> int:
@@ -114,7 +119,9 @@ def check_configuration(args) -> int:
     )
     report = checker.check(q)
     _print_report(
-        f"{problem.name} (needle {args.needle}), q = {np.round(q, 6).tolist()} rad", report
+        f"{problem.name} (needle {args.needle}), q = {np.round(q, 6).tolist()} rad",
+        report,
+        checker,
     )
     return 0 if report.ok else 1
 

@@ -24,8 +24,9 @@ def _print_plan(response) -> None:
     )
     if response.success:
         print(f"  planning time   {metrics.planning_time * 1e3:10.1f} ms")
-        print(f"  iterations      {metrics.iterations:10d}")
-        print(f"  nodes           {metrics.nodes:10d}")
+        direct = "" if metrics.iterations else " (0: connected directly, no sampling)"
+        print(f"  samples drawn   {metrics.iterations:10d}{direct}")
+        print(f"  tree nodes      {metrics.nodes:10d}")
         print(f"  path length     {metrics.path_length:10.4f} rad")
         print(f"  distance to goal{metrics.distance_to_goal:10.2e} rad")
         print(f"  max RCM error   {metrics.max_rcm_error * 1e3:10.4f} mm")

@@ -8,8 +8,8 @@ execute are separate calls, as in moveit_py).
     client = RcmPlannerClient()
     client.wait_for_server()
     planned = client.plan(goal=[0.768, 0.406, 0.262, -0.773, -0.644, 1.401, 0.0],
-    planner="rrt_connect") print(planned.success, planned.error_code, planned.message,
-    planned.metrics.planning_time)
+                          planner="rrt_connect")
+    print(planned.success, planned.error_code, planned.message, planned.metrics.planning_time)
     outcome = client.execute(planned.trajectory)            # blocks until the arm is there
     print(outcome.code, outcome.message)
     client.execute(planned.trajectory, wait=False)          # or: start it, then
@@ -126,10 +126,10 @@ class RcmPlannerClient:
         return spin_until_done(self._executor, future, timeout)
 
     def wait_for_server(self, timeout: float = 10.0) -> bool:
-        """Both services (one node serves them)."""
-        return self._client.wait_for_service(
-            timeout_sec=timeout
-        ) and self._insertion_client.wait_for_service(timeout_sec=timeout)
+        """Whether the planner's three services (plan, plan_insertion, port_map: one node serves
+        them) are there within `timeout` [s] each."""
+        clients = (self._client, self._insertion_client, self._port_map_client)
+        return all(client.wait_for_service(timeout_sec=timeout) for client in clients)
 
     def plan(
         self,

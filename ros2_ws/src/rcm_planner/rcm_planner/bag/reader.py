@@ -69,7 +69,8 @@ def summarize(path: Path) -> tuple[FileInfo, dict[str, Topic]]:
     if summary is None or summary.statistics is None:
         if being_written(path):
             raise BagError(
-                f"{path} is being recorded: its summary is written when the recorder stops"
+                f"{path} is being recorded: its summary is written when the recorder stops "
+                f"({HOW_TO_STOP})"
             )
         raise BagError(
             f"{path} is not a finished MCAP file (no summary): a recorder that was "
@@ -94,6 +95,21 @@ def summarize(path: Path) -> tuple[FileInfo, dict[str, Topic]]:
     return info, topics
 
 
+HOW_TO_STOP = (
+    "Ctrl-C the bring-up, or call the recorder's ~/stop service: `ros2 service call "
+    "/recorder_node/stop std_srvs/srv/Trigger`"
+)
+
+
+def _bags_in(directory: Path) -> str:
+    """Where the bags one or two levels below a directory are ("; ... bags below it: ..."), or
+    "" (out/demo holds its bag in bag/, out/ its runs' in bags/<time>/)."""
+    found = sorted(
+        {str(f.parent) for pattern in ("*/*.mcap", "*/*/*.mcap") for f in directory.glob(pattern)}
+    )
+    return f"; the bags below it: {', '.join(found[:5])}" if found else ""
+
+
 class BagReader:
     """A bag: a rosbag2 directory (its metadata.yaml, if any, names the files) or one .mcap
     file."""
@@ -103,9 +119,12 @@ class BagReader:
         if self.path.is_dir():
             self.files = self._listed_files() or mcap_files(self.path)
             if not self.files:
-                raise BagError(f"{self.path}: no .mcap file in this directory")
+                below = _bags_in(self.path)
+                raise BagError(f"{self.path}: no .mcap file in this directory{below}")
         elif self.path.is_file() and self.path.suffix == ".mcap":
             self.files = [self.path]
+        elif not self.path.exists():
+            raise BagError(f"{self.path}: no such file or directory")
         else:
             raise BagError(f"{self.path}: not a bag directory or .mcap file")
         self.topics: dict[str, Topic] = {}

@@ -10,7 +10,7 @@ from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import MCAP0_MAGIC
 
-from .reader import mcap_files, summarize, topic_from_channel
+from .reader import HOW_TO_STOP, mcap_files, summarize, topic_from_channel
 from .writer import (
     COMPRESSIONS,
     BagError,
@@ -139,7 +139,9 @@ def repair_bag(path: str | Path) -> RepairReport:
                 info, file_topics = summarize(file)
             except BagError:
                 if being_written(file):
-                    raise BagError(f"{file} is being recorded: stop the recorder first") from None
+                    raise BagError(
+                        f"{file} is being recorded: stop the recorder first ({HOW_TO_STOP})"
+                    ) from None
                 salvage = _Salvage(file)
                 salvaged.append(salvage)
                 salvage.copy()
