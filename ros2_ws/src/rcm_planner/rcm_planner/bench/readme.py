@@ -6,9 +6,9 @@ README cannot state a number the run did not produce."""
 
 from __future__ import annotations
 
-from .report_kernel import hard_row, hard_sentences, own_port_sentences
+from .report_kernel import hard_row, hard_sentences, own_port_sentences, phase_rows
 from .runner import NEW_PORT, OURS
-from .stats import PHASE_KEYS, stat, time_key
+from .stats import stat, time_key
 
 BENCH_BLOCK = "rcm bench"  # the README's block of these numbers (markers)
 TABLE_SCENES = ("seed_strict", "seed_patient")
@@ -113,20 +113,12 @@ def _seed_planner_sentence(scene: str, data: dict) -> str:
 
 
 def _phase_table(scenes: dict) -> list[str]:
-    lines = [
+    return [
         "Where a request's time goes (medians, ms; the report has every planner and scene):",
         "",
-        "| scene | planner | whole request | setup | search | shortcut | densify | timing | "
-        "metrics |",
-        "|---|---|---|---|---|---|---|---|---|",
+        *phase_rows({scene: scenes[scene] for scene in TABLE_SCENES}, PHASE_ROWS),
+        "",
     ]
-    for scene in TABLE_SCENES:
-        for name in PHASE_ROWS:
-            s = scenes[scene]["ours"]["summaries"].get(name)
-            if s:
-                cells = [stat(s, key, scale=1e3) for key in ("planning_time", *PHASE_KEYS)]
-                lines.append(f"| {scene} | {name} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
 
 
 def _hard_lines(rows: list[dict]) -> list[str]:

@@ -29,20 +29,28 @@ def micro_table(micro: dict) -> list[str]:
     return [*lines, ""]
 
 
-def phase_table(scenes: dict) -> list[str]:
-    """Where a whole request's time goes, per scene and planner (medians over solved trials)."""
+def phase_rows(scenes: dict, names=None) -> list[str]:
+    """The table of where a whole request's time goes (medians over solved trials): every
+    planner of every scene, or those of `names` each scene has."""
     lines = [
-        "## Where the whole request goes (medians, ms)",
-        "",
         "| scene | planner | whole request | setup | search | shortcut | densify | timing | "
         "metrics |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for scene, data in scenes.items():
-        for name, s in data["ours"]["summaries"].items():
-            cells = [stat(s, key, scale=1e3) for key in ("planning_time", *PHASE_KEYS)]
+        summaries = data["ours"]["summaries"]
+        for name in summaries if names is None else [n for n in names if n in summaries]:
+            cells = [
+                stat(summaries[name], key, scale=1e3) for key in ("planning_time", *PHASE_KEYS)
+            ]
             lines.append(f"| {scene} | {name} | " + " | ".join(cells) + " |")
-    return [*lines, "", *own_port_sentences(scenes), ""]
+    return lines
+
+
+def phase_table(scenes: dict) -> list[str]:
+    """Where a whole request's time goes, per scene and planner, and what an own port costs."""
+    heading = "## Where the whole request goes (medians, ms)"
+    return [heading, "", *phase_rows(scenes), "", *own_port_sentences(scenes), ""]
 
 
 def own_port_sentences(scenes: dict) -> list[str]:
