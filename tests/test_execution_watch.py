@@ -43,3 +43,21 @@ def test_an_rcm_error_beyond_the_tolerance_through_the_port_cancels():
 def test_a_silent_simulator_fails_the_execution():
     code, reason = watch(0.0, age=2.0)(None)
     assert code == ExecutionCode.SIMULATOR_STOPPED and "no /joint_states for 2.0 s" in reason
+
+
+def test_execution_progress_is_a_line_every_two_seconds_and_at_the_end():
+    """rcm plan / insert --execute: a long execution is not silent (one line each, in a pipe)."""
+    import io
+    from types import SimpleNamespace
+
+    from rcm_planner.cli_service import progress_lines
+
+    out = io.StringIO()
+    show = progress_lines(every=2.0, out=out)
+    for k in range(116):  # every 0.05 s up to 5.75 s, then the end polled three times
+        show(SimpleNamespace(time_from_start=k / 20, progress=k / 120, rcm_error=2.1e-5))
+    for _ in range(3):
+        show(SimpleNamespace(time_from_start=6.0, progress=1.0, rcm_error=math.nan))
+    lines = out.getvalue().splitlines()
+    assert [line.split()[0] for line in lines] == ["0.0", "2.0", "4.0", "6.0"]
+    assert lines[1].endswith("( 33%), RCM error 0.021 mm") and lines[-1].endswith("(100%)")

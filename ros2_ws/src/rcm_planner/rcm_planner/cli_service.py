@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -104,6 +105,34 @@ def _with_client(
         return SIGNALS.exit_code()
 
 
+PROGRESS_EVERY = 2.0  # s of trajectory time between two progress lines
+
+
+def progress_lines(every: float = PROGRESS_EVERY, out=sys.stderr):
+    """An on_feedback for RcmPlannerClient.execute: a line every `every` s of the trajectory
+    (time, share done, the RCM error where the feedback has one), so that a long execution is
+    not silent; one line each, also in a pipe."""
+    shown = {"at": -every, "end": False}
+
+    def show(feedback) -> None:
+        if feedback.progress >= 1.0:  # the end once, however often it is polled
+            if shown["end"]:
+                return
+            shown["end"] = True
+        elif feedback.time_from_start - shown["at"] < every:
+            return
+        shown["at"] = feedback.time_from_start
+        error = feedback.rcm_error
+        rcm = "" if math.isnan(error) else f", RCM error {error * 1e3:.3f} mm"  # NaN: no port
+        print(
+            f"  {feedback.time_from_start:6.1f} s ({feedback.progress:4.0%}){rcm}",
+            file=out,
+            flush=True,
+        )
+
+    return show
+
+
 def _executed(command: str, client, response):
     """A plan the command executes itself (so that Ctrl-C cancels its goal and waits for the arm
     at rest): the response with the execution's outcome in its message."""
@@ -114,7 +143,9 @@ def _executed(command: str, client, response):
     print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
     SIGNALS.deferring = True
     try:
-        outcome = client.execute(response.trajectory, stop=SIGNALS.requested)
+        outcome = client.execute(
+            response.trajectory, stop=SIGNALS.requested, on_feedback=progress_lines()
+        )
     finally:
         SIGNALS.deferring = False
     if SIGNALS.requested.is_set():

@@ -219,6 +219,7 @@ class RcmPlannerClient:
         wait: bool = True,
         start_tolerance: float = START_TOLERANCE,
         stop: threading.Event | None = None,
+        on_feedback=None,
     ) -> ExecutionOutcome | None:
         """Execute a trajectory (e.g. plan(...).trajectory) through the controller's
         /iiwa/execute_trajectory action, only if it starts where the arm is (within
@@ -227,7 +228,8 @@ class RcmPlannerClient:
         controller's RCM watchdog keeps (None: the planner's latest). wait=False returns None as
         soon as the controller accepted it (or the refusal): then execution_feedback(), cancel()
         and execution_result(). stop: an event (e.g. set by a signal handler) that cancels a
-        waited-for execution; it then returns once the arm is at rest."""
+        waited-for execution; it then returns once the arm is at rest. on_feedback(feedback):
+        called with the latest feedback while a waited-for execution runs."""
         if refusal := self._start_refusal(trajectory, start_tolerance):
             return refusal
         point = rcm_point if rcm_point is not None or constraint is None else constraint.point
@@ -235,7 +237,7 @@ class RcmPlannerClient:
         if isinstance(sent, ExecutionOutcome):
             return sent
         self._execution = sent
-        return self.execution_result(stop=stop) if wait else None
+        return self.execution_result(stop=stop, on_feedback=on_feedback) if wait else None
 
     def _start_refusal(self, trajectory, tolerance: float) -> ExecutionOutcome | None:
         """INVALID_START unless the first point (at time 0) is at the arm. A later first point
@@ -277,13 +279,16 @@ class RcmPlannerClient:
         return self._execution is not None and self._trajectories.cancel(self._execution, timeout)
 
     def execution_result(
-        self, timeout: float | None = None, stop: threading.Event | None = None
+        self, timeout: float | None = None, stop: threading.Event | None = None, on_feedback=None
     ) -> ExecutionOutcome:
         """Wait for the current execution's end (by default its duration plus a margin). When
         the wait ends first, the goal is canceled: no arm moves on after a reported failure. Once
-        `stop` is set, the goal is canceled and the outcome comes when the arm is at rest."""
+        `stop` is set, the goal is canceled and the outcome comes when the arm is at rest.
+        on_feedback(feedback): called with the latest feedback meanwhile."""
 
-        def stop_requested(_feedback):
+        def stop_requested(feedback):
+            if on_feedback is not None and feedback is not None:
+                on_feedback(feedback)
             requested = stop is not None and stop.is_set()
             return (ExecutionCode.CANCELED, "stop requested") if requested else None
 
