@@ -261,6 +261,11 @@ def test_rcm_ports_writes_the_map_as_json_and_a_picture(tmp_path):
         assert (entry["tilt"] is not None) == entry["insertable"] == (entry["reason"] == "")
     assert (tmp_path / "port_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "insertable" in run.stdout
+    # In a pipe: progress as lines (no bar's carriage returns), the last one at the end.
+    total = len(data["points"])
+    lines = [line for line in run.stderr.splitlines() if line.endswith("surface points")]
+    assert "\r" not in run.stderr and len(lines) >= 2, run.stderr
+    assert lines[-1] == f"{total} / {total} surface points"
 
 
 def test_the_planner_node_maps_ports_on_request_and_keeps_the_map_in_its_markers(
@@ -295,3 +300,20 @@ def test_the_planner_node_maps_ports_on_request_and_keeps_the_map_in_its_markers
     assert len(good.points) == len(good.colors) == offline.insertable
     assert len(bad.points) == len(offline.verdicts) - offline.insertable
     assert any(m.ns == "rcm_planner" and m.id == 5 for m in markers[-1].markers)  # the tip path
+
+
+def test_progress_is_tqdms_bar_on_a_terminal():
+    import io
+
+    from rcm_planner.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    out = Terminal()
+    progress = Progress(50, "surface points", out)
+    for done in range(51):
+        progress.update(done)
+    progress.close()
+    assert "\r" in out.getvalue() and "50/50" in out.getvalue()

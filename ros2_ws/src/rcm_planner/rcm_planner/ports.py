@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -141,15 +140,20 @@ def ports_command(args) -> int:
     from .core import RcmPlanner
     from .core.port_map import PortMap
     from .core.settings import PlannerSettings
+    from .progress import Progress
 
     planner = RcmPlanner(replace(PlannerSettings.load(), problem=args.problem))
 
+    shown: list[Progress] = []
+
     def progress(done: int, total: int) -> None:
-        if done % 200 == 0 or done == total:
-            print(f"\r{done} / {total} surface points", end="", file=sys.stderr, flush=True)
+        if not shown:
+            shown.append(Progress(total, "surface points"))
+        shown[0].update(done)
 
     result = PortMap(planner).build(resolution, progress)
-    print(file=sys.stderr)
+    for bar in shown:
+        bar.close()
     print(write_port_map(Path(args.out), result, planner.problem))
     print(f"wrote {args.out}/port_map.json and port_map.png")
     return 0
