@@ -10,9 +10,22 @@ from types import SimpleNamespace
 
 import pytest
 
+
+def _domain_of_this_worker() -> int:
+    """100-163: a block of eight domains per run (pytest-xdist's run id, else our process id), one
+    per worker (gw0..gw7), so workers of one run never share a domain. Fast DDS takes up to 232;
+    0-99 are left for tests that want a domain with nothing in it
+    (ros_helpers.empty_domain)."""
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    block = (int(run, 16) if run else os.getpid()) % 8
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    assert worker < 8, "at most 8 pytest-xdist workers: one ROS domain each"
+    return 100 + 8 * block + worker
+
+
 # Before anything imports rclpy: a domain of our own, discovery on localhost only, so parallel runs
 # and other ROS users on the network never see our nodes.
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("RCM_TEST_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("RCM_TEST_DOMAIN_ID", str(_domain_of_this_worker()))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 

@@ -1,11 +1,19 @@
 """Waiting in the tests' own ROS node: spinning until a condition holds, and reading a process's
-output lines without blocking."""
+output lines without blocking, and a DDS domain with nothing in it."""
 
+import os
 import queue
 import threading
 import time
 
 import pytest
+
+
+def empty_domain() -> int:
+    """A domain no test starts a node in: the test domains are 100-163 (conftest), or the one
+    RCM_TEST_DOMAIN_ID gives."""
+    domain = int(os.environ["ROS_DOMAIN_ID"])
+    return domain % 100 if domain >= 100 else (domain + 50) % 100
 
 
 def spin_until(executor, condition, timeout: float, what: str, alive=None) -> None:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from ros_helpers import empty_domain
 
 from iiwa_needle_description import START_POSE, named_pose
 from rcm_planner import cli
@@ -127,14 +128,13 @@ def _first_line(stream, timeout: float = 60.0) -> str:
 def test_plan_says_at_once_that_it_waits_and_stops_on_ctrl_c(background):
     """With no planner running: the line comes while the 600 s wait goes on; SIGINT stops it
     cleanly, also as a background job of a script (SIGINT inherited ignored)."""
-    domain = (int(os.environ["ROS_DOMAIN_ID"]) + 71) % 200 + 1  # no planner in it
     process = subprocess.Popen(
         [shutil.which("rcm"), "plan", "--goal", *SEED_GOAL, "--wait", "600"],
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
-        env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+        env=dict(os.environ, ROS_DOMAIN_ID=str(empty_domain())),
         preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if background else None,
     )
     try:
