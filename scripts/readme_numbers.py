@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Put measured numbers into the README: a benchmark run's summary (docs/bench_summary.json, the
-block "rcm bench") and a soak's latency (docs/soak_latency.json, the block "soak"), each copied to
-docs/ and its block rewritten from it (rcm_planner.bench.readme).
+block "rcm bench"), a soak's latency (docs/soak_latency.json, the block "soak") and a demo run's
+summary (docs/demo_summary.json, the block "demo"), each copied to docs/ and its block rewritten
+from it (rcm_planner.bench.readme, rcm_planner.demo.summary).
 
     source scripts/env.sh
     rcm bench                                       # writes out/bench/bench_summary.json
     python scripts/soak.py --json out/soak.json     # the latency figures
-    python scripts/readme_numbers.py                # --bench FILE / --soak FILE: other runs
+    make demo                                       # writes out/demo/summary.json
+    python scripts/readme_numbers.py                # --bench / --soak / --demo FILE: other runs
 
 Without a new run of one of them, its block is rewritten from what docs/ holds.
 tests/test_readme_numbers.py checks that the README's blocks are what docs/ gives.
@@ -24,10 +26,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from soak_latency import latency_summary  # noqa: E402
 
 from rcm_planner.bench.readme import BENCH_BLOCK, excerpt, replace_block  # noqa: E402
+from rcm_planner.demo.summary import DEMO_BLOCK, readme_excerpt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 BENCH, SOAK = DOCS / "bench_summary.json", DOCS / "soak_latency.json"
+DEMO = DOCS / "demo_summary.json"
 SOAK_BLOCK = "soak"
 
 
@@ -48,6 +52,7 @@ def parse_args(argv) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--bench", type=Path, default=ROOT / "out/bench/bench_summary.json")
     parser.add_argument("--soak", type=Path, default=ROOT / "out/soak.json")
+    parser.add_argument("--demo", type=Path, default=ROOT / "out/demo/summary.json")
     return parser.parse_args(argv)
 
 
@@ -58,15 +63,21 @@ def main(argv=None) -> int:
         BENCH.write_text(args.bench.read_text())
     if args.soak.is_file():
         SOAK.write_text(json.dumps(_soak_latency(args.soak), indent=1))
-    missing = [str(p.relative_to(ROOT)) for p in (BENCH, SOAK) if not p.is_file()]
+    if args.demo.is_file():
+        DEMO.write_text(args.demo.read_text())
+    missing = [str(p.relative_to(ROOT)) for p in (BENCH, SOAK, DEMO) if not p.is_file()]
     if missing:
-        print(f"no {', '.join(missing)}: run `rcm bench` / scripts/soak.py first", file=sys.stderr)
+        print(
+            f"no {', '.join(missing)}: run `rcm bench` / scripts/soak.py / `make demo` first",
+            file=sys.stderr,
+        )
         return 2
     readme = ROOT / "README.md"
     text = replace_block(readme.read_text(), BENCH_BLOCK, excerpt(json.loads(BENCH.read_text())))
     text = replace_block(text, SOAK_BLOCK, soak_excerpt(json.loads(SOAK.read_text())))
+    text = replace_block(text, DEMO_BLOCK, readme_excerpt(json.loads(DEMO.read_text())))
     readme.write_text(text)
-    print("wrote the README's blocks from docs/bench_summary.json and docs/soak_latency.json")
+    print("wrote the README's blocks from docs/: bench_summary, soak_latency, demo_summary")
     return 0
 
 

@@ -11,7 +11,23 @@ from rosbags.highlevel import AnyReader
 from rcm_planner.bag.reader import BagReader
 from rcm_planner.bringup import executable
 from rcm_planner.core import JOINT_NAMES, RcmPlanner, RobotModel, load_problem, tool_geometry
-from rcm_planner.demo.report import safety_margins
+from rcm_planner.demo.comparison import COMPARISON_SEEDS, STARS
+from rcm_planner.demo.report import DEMO_PLANNERS, safety_margins
+from rcm_planner.demo.summary import readme_excerpt
+
+
+def check_comparison(out):
+    """The planners' medians over seeds: the star planners' search paths shorter than RRT's, the
+    report saying so, and the summary the README's block is made from."""
+    rows = {r["planner"]: r for r in json.loads((out / "comparison.json").read_text())}
+    assert list(rows) == list(DEMO_PLANNERS) and rows["rrt"]["seeds"] == list(COMPARISON_SEEDS)
+    for name in STARS:
+        assert rows[name]["search_cost"] < rows["rrt"]["search_cost"], rows
+        assert rows[name]["iterations"] > rows[name]["first_solution_iteration"]
+    assert "RRT* and Informed RRT* find shorter paths than RRT" in (out / "results.md").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["comparison"] == list(rows.values()) and summary["star"]["goal_bias"] > 0
+    assert "find shorter paths" in readme_excerpt(summary)
 
 
 def test_demo_runs_and_writes_its_report(tmp_path):
@@ -31,6 +47,7 @@ def test_demo_runs_and_writes_its_report(tmp_path):
         assert 0 < row["max_executed_rcm_error"] <= tolerance
         assert row["tracking_error"] < 5e-3 and row["samples"] > 50
     assert (out / "results.md").read_text().count("\n| ") >= 5
+    check_comparison(out)
     for name in ["rcm_error.png", *(f"motion_{r['planner']}.png" for r in rows)]:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     runs = json.loads((out / "insertion.json").read_text())

@@ -21,6 +21,7 @@ from rcm_planner.core import (
 )
 from rcm_planner.core.ik import solve_tip_ik
 from rcm_planner.core.insertion_line import LineChecker, StraightLines
+from rcm_planner.core.metrics import path_length
 from rcm_planner.core.postprocess import densify, time_parameterize
 from rcm_planner.core.search import PlanningTask
 from rcm_planner.core.space import ConstrainedSpace
@@ -97,7 +98,14 @@ def test_every_planner_path_and_trajectory_is_certified_by_the_reference(problem
         assert search.first_solution_iteration >= 0 and search.time_to_first_solution >= 0
         if name in ("rrt_star", "informed_rrt_star"):
             assert search.iterations == max(
-                settings.max_iterations, search.first_solution_iteration
+                settings.max_iterations,
+                search.first_solution_iteration + settings.improvement_iterations,
+            )
+            assert (
+                search.first_solution_cost
+                >= path_length(search.path)
+                + np.linalg.norm(search.path[-1] - problem.goal)
+                - 1e-12
             )
         np.testing.assert_array_equal(search.path[0], problem.start)
         assert np.linalg.norm(search.path[-1] - problem.goal) <= problem.goal_tolerance

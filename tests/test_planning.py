@@ -262,15 +262,20 @@ def test_planner_settings_name_what_is_wrong(change, words):
 
 def test_a_default_iteration_count_is_no_reason_to_give_up_without_a_path(planners):
     """The seed planners go on past their max_iterations to the first solution (within the time
-    limit); a max_iterations given by the request is a hard limit."""
+    limit), the star planners then improvement_iterations more; a max_iterations given by the
+    request is a hard limit."""
     planner = planners["seed_patient"]
-    p, budget = planner.problem, planner.settings.planners["rrt"].max_iterations
+    p, settings = planner.problem, planner.settings.planners["rrt_star"]
     for seed in range(1, 9):
         result = planner.plan(PlanRequest(planner="rrt", start=p.start, goal=p.goal, seed=seed))
         assert result.success, result.message
         assert result.search.first_solution_iteration == result.search.iterations
     star = planner.plan(PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, seed=2)).search
-    assert (
-        star.iterations == max(budget, star.first_solution_iteration)
-        and star.first_solution_iteration > 0
+    assert star.first_solution_iteration > 0
+    assert star.iterations == max(
+        settings.max_iterations, star.first_solution_iteration + settings.improvement_iterations
     )
+    capped = planner.plan(
+        PlanRequest(planner="rrt_star", start=p.start, goal=p.goal, seed=2, max_iterations=400)
+    ).search
+    assert capped.iterations == 400

@@ -1,5 +1,5 @@
 // rcm_kernel.time_distances: what each distance routine and lower bound costs, on random capsules
-// around one shape of each kind (for scripts/bench_kernel.py: the figures behind the choices).
+// around one shape of each kind (the figures behind the choices; the README says how to run it).
 #include <nanobind/stl/string.h>
 
 #include <chrono>

@@ -34,6 +34,7 @@ nb::dict search_dict(const Search& search) {
   out["best_distance"] = search.best_distance;
   out["time_to_first_solution"] = search.time_to_first_solution;
   out["first_solution_iteration"] = search.first_solution_iteration;
+  out["first_solution_cost"] = search.first_solution_cost;
   out["stopped_by"] = search.stopped_by;
   return out;
 }
@@ -41,13 +42,14 @@ nb::dict search_dict(const Search& search) {
 nb::dict search(const Checker& checker, const std::string& planner, const Array& start, const Array& goal,
                 double goal_tolerance, int max_iterations, double time_limit, double step, bool projection,
                 Random& random, bool until_solved, double goal_bias, double extend_fraction,
-                double neighbourhood_radius) {
+                double neighbourhood_radius, int improvement_iterations) {
   const Task task{configuration(start, "start"), configuration(goal, "goal"), goal_tolerance, max_iterations,
-                  time_limit, step, until_solved};
+                  time_limit, step, until_solved, improvement_iterations};
   at_least(step, 1e-6, "step");
   at_least(goal_tolerance, 1e-9, "goal_tolerance");
-  if (!(time_limit >= 0.0 && time_limit <= 1e6) || max_iterations < 0)
-    throw std::invalid_argument("time_limit must be in [0, 1e6] s and max_iterations >= 0");
+  if (!(time_limit >= 0.0 && time_limit <= 1e6) || max_iterations < 0 || improvement_iterations < 0)
+    throw std::invalid_argument(
+        "time_limit must be in [0, 1e6] s, max_iterations and improvement_iterations >= 0");
   const SeedSettings settings{goal_bias, extend_fraction, neighbourhood_radius};
   if (planner != "rrt_connect" && planner != "rrt" && planner != "rrt_star" && planner != "informed_rrt_star")
     throw std::invalid_argument("unknown planner '" + planner + "'");
@@ -192,7 +194,7 @@ void bind_planning(nb::module_& m) {
   m.def("search", &search, "checker"_a, "planner"_a, "start"_a, "goal"_a, "goal_tolerance"_a, "max_iterations"_a,
         "time_limit"_a, "step"_a, "projection"_a, "random"_a, "until_solved"_a, "goal_bias"_a = 0.7,
         "extend_fraction"_a = 0.05,
-        "neighbourhood_radius"_a = 0.03);
+        "neighbourhood_radius"_a = 0.03, "improvement_iterations"_a = 0);
   m.def("walk", &walk, "checker"_a, "projection"_a, "q_from"_a, "q_to"_a, "step"_a);
   m.def("shortcut", &shortcut_path, "checker"_a, "projection"_a, "path"_a, "random"_a, "step"_a, "attempts"_a,
         "max_failures"_a, "time_limit"_a);

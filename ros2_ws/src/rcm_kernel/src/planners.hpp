@@ -2,7 +2,8 @@
 // manifold) and the seed planners rrt, rrt_star, informed_rrt_star. As the reference: with
 // until_solved (max_iterations is the planner's default, not the request's), a planner without a
 // path at max_iterations goes on until the first solution or the time limit; the star planners
-// then stop at max(max_iterations, the iteration of the first solution).
+// then improve it for improvement_iterations more (they stop at max(max_iterations, the first
+// solution's iteration + improvement_iterations)). A request's max_iterations bounds them all.
 #pragma once
 
 #include <chrono>
@@ -20,10 +21,14 @@ struct Task {
   double time_limit = 10.0;        // s
   double step = 0.15;              // rad
   bool until_solved = true;        // past max_iterations without a path: on to the first solution
+  int improvement_iterations = 0;  // with until_solved: iterations that improve the first solution
 
-  // Whether iteration `iteration` runs (search.Planner._go_on of the reference).
-  bool go_on(int iteration, bool solved) const {
-    return iteration <= max_iterations || (until_solved && !solved);
+  // Whether iteration `iteration` runs, given the iteration of the first solution (-1: none yet):
+  // search.Planner._go_on of the reference.
+  bool go_on(int iteration, int first_solution = -1) const {
+    if (iteration <= max_iterations) return true;
+    if (!until_solved) return false;
+    return first_solution < 0 || iteration <= first_solution + improvement_iterations;
   }
 };
 
@@ -40,6 +45,7 @@ struct Search {
   double best_distance = 0.0;      // rad, closest approach to the goal (or the other tree)
   double time_to_first_solution = -1.0;   // s, -1 = none
   int first_solution_iteration = -1;
+  double first_solution_cost = -1.0;      // rad, its length plus the rest to the goal; -1 = none
   std::string stopped_by;          // "solved", "iterations" or "time_limit"
   bool solved() const { return !path.empty(); }
 };

@@ -36,6 +36,7 @@ Search rrt_connect(const Space& space, const Task& task, Random& random) {
     search.best_distance = 0.0;
     search.time_to_first_solution = clock.elapsed();
     search.first_solution_iteration = iteration;
+    search.first_solution_cost = length(search.path);
     search.stopped_by = "solved";
     return search;
   };
@@ -46,7 +47,7 @@ Search rrt_connect(const Space& space, const Task& task, Random& random) {
   Tree* other = &goal_tree;
   const Model& model = space.model();
   int iteration = 1;
-  for (; task.go_on(iteration, false); ++iteration) {
+  for (; task.go_on(iteration); ++iteration) {
     if (clock.out_of_time()) {
       search.iterations = iteration - 1;
       search.stopped_by = "time_limit";

@@ -91,7 +91,7 @@ Search rrt(const Space& space, const Task& task, const SeedSettings& settings, R
   Search search;
   search.best_distance = (task.start - task.goal).norm();
   for (int iteration = 1;; ++iteration) {
-    if (!task.go_on(iteration, false)) {
+    if (!task.go_on(iteration)) {
       search.iterations = iteration - 1;
       search.stopped_by = "max_iterations";
       break;
@@ -110,6 +110,7 @@ Search rrt(const Space& space, const Task& task, const SeedSettings& settings, R
     if (distance <= task.goal_tolerance) {
       search.path = loop.tree_.path_to(index);
       search.iterations = search.first_solution_iteration = iteration;
+      search.first_solution_cost = loop.tree_.cost(index) + distance;
       search.time_to_first_solution = clock.elapsed();
       search.best_distance = distance;
       search.stopped_by = "solved";
@@ -168,7 +169,7 @@ Search rrt_star(const Space& space, const Task& task, const SeedSettings& settin
   search.best_distance = (task.start - task.goal).norm();
   int goal_node = -1, iteration = 0;
   search.stopped_by = "max_iterations";
-  while (task.go_on(iteration + 1, goal_node >= 0)) {
+  while (task.go_on(iteration + 1, search.first_solution_iteration)) {
     if (clock.out_of_time()) {
       search.stopped_by = "time_limit";
       break;
@@ -184,6 +185,8 @@ Search rrt_star(const Space& space, const Task& task, const SeedSettings& settin
       goal_node = loop.goal_node();
       if (search.first_solution_iteration < 0) {
         search.first_solution_iteration = iteration;
+        search.first_solution_cost =
+            loop.tree_.cost(goal_node) + (loop.tree_.q(goal_node) - task.goal).norm();
         search.time_to_first_solution = clock.elapsed();
       }
     }

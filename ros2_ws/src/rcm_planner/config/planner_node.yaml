@@ -34,6 +34,9 @@ planner_node:
       joint_limits: true
       obstacles: true
     # Per-planner defaults. The seed planners keep the seed's parameters (see seed_report.yaml).
+    # improvement_iterations (rrt_star, informed_rrt_star; not the seed's): how many iterations
+    # they go on improving after their first solution, past max_iterations if need be (when the
+    # request leaves max_iterations to the planner; a request's max_iterations bounds them all).
     planners:
       rrt:
         max_iterations: 300
@@ -47,6 +50,7 @@ planner_node:
         extend_fraction: 0.05
         max_step: 0.01
         neighbourhood_radius: 0.03
+        improvement_iterations: 300
         projection: false
       informed_rrt_star:
         max_iterations: 300
@@ -54,6 +58,7 @@ planner_node:
         extend_fraction: 0.05
         max_step: 0.01
         neighbourhood_radius: 0.03
+        improvement_iterations: 300
         projection: false
       rrt_connect:
         max_iterations: 2000

@@ -17,6 +17,17 @@ class AngleError(ValueError):
     pass
 
 
+def _first(metrics) -> str:
+    """Where the search's first solution came, when the search went on improving it."""
+    if metrics.iterations <= metrics.first_solution_iteration:
+        return ""
+    return (
+        f" (first solution {metrics.first_solution_cost:.4f} rad with the rest to the goal, "
+        f"at sample "
+        f"{metrics.first_solution_iteration} of {metrics.iterations})"
+    )
+
+
 def _print_plan(response) -> None:
     metrics = response.metrics
     print(
@@ -29,6 +40,8 @@ def _print_plan(response) -> None:
         print(f"  samples drawn   {metrics.iterations:10d}{direct}")
         print(f"  tree nodes      {metrics.nodes:10d}")
         print(f"  path length     {metrics.path_length:10.4f} rad")
+        if math.isfinite(metrics.search_path_length):  # a PlanPath response
+            print(f"  search path     {metrics.search_path_length:10.4f} rad{_first(metrics)}")
         print(f"  distance to goal{metrics.distance_to_goal:10.2e} rad")
         print(f"  max RCM error   {metrics.max_rcm_error * 1e3:10.4f} mm")
         print(f"  waypoints       {metrics.waypoints:10d}")

@@ -29,6 +29,9 @@ class PlanMetrics:
     max_rcm_error: float  # m, over the densely interpolated path
     waypoints: int
     time_to_first_solution: float = math.nan  # s (benchmarks)
+    search_path_length: float = math.nan  # rad, the search's path before shortcutting
+    first_solution_cost: float = math.nan  # rad, length + rest to the goal (stars lower it)
+    first_solution_iteration: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -84,11 +87,12 @@ def path_metrics(
     time_to_first_solution: float = math.nan,
     through_port: tuple[int, int] | None = None,
     figures=None,
+    search=None,
 ) -> PlanMetrics:
     """through_port: the waypoints [first, last) where the needle is through the port (insertion
     and retraction plans); the RCM error counts there only. None: the whole path.
     figures(path, goal, point, first, last): the compiled kernel's path_figures (default: this
-    module's)."""
+    module's). search: the SearchResult the path came from (its path and first solution)."""
     path = np.asarray(path, dtype=float)
     first, last = through_port or (0, len(path))
     if len(path) == 0:
@@ -107,7 +111,17 @@ def path_metrics(
         max_rcm_error=rcm,
         waypoints=len(path),
         time_to_first_solution=time_to_first_solution,
+        **(search_figures(search) if search is not None else {}),
     )
+
+
+def search_figures(search) -> dict:
+    """The search's own figures: its path's length and where its first solution came."""
+    return {
+        "search_path_length": path_length(search.path),
+        "first_solution_cost": search.first_solution_cost,
+        "first_solution_iteration": search.first_solution_iteration,
+    }
 
 
 def body_entry_violation(on_axis, q, data: RobotData | None = None) -> str:

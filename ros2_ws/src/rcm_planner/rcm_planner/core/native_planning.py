@@ -54,8 +54,9 @@ def search(
         getattr(settings, "goal_bias", 0.0),
         getattr(settings, "extend_fraction", 1.0),
         getattr(settings, "neighbourhood_radius", 0.0),
+        getattr(settings, "improvement_iterations", 0),
     )
-    first = found["time_to_first_solution"]
+    first, cost = found["time_to_first_solution"], found["first_solution_cost"]
     return SearchResult(
         found["path"],
         found["iterations"],
@@ -64,6 +65,7 @@ def search(
         SearchStatus(found["stopped_by"]),
         first if first >= 0 else math.nan,
         max(0, found["first_solution_iteration"]),
+        cost if cost >= 0 else math.nan,
     )
 
 

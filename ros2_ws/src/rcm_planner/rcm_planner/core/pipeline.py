@@ -206,6 +206,7 @@ class RcmPlanner:
             iterations=search.iterations,
             nodes=search.nodes,
             time_to_first_solution=search.time_to_first_solution,
+            search=search,
         )
         phases = {"setup": setup, **planned.phases, "metrics": time.perf_counter() - mark}
         metrics = replace(

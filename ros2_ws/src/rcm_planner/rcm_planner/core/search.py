@@ -56,6 +56,9 @@ class SearchResult:
     status: SearchStatus
     time_to_first_solution: float = math.nan  # s
     first_solution_iteration: int = 0
+    # rad, the first solution's length plus the rest of the way to the goal: the star planners'
+    # cost, which they go on lowering
+    first_solution_cost: float = math.nan
 
     @property
     def solved(self) -> bool:
@@ -88,6 +91,7 @@ class Planner:
         self.rng = np.random.default_rng(task.seed if task.seed != 0 else None)
         self.step = task.step
         self._deadline = math.inf
+        self._improvement = getattr(settings, "improvement_iterations", 0)
 
     def solve(self) -> SearchResult:
         self._started = time.perf_counter()
@@ -100,10 +104,15 @@ class Planner:
     def _elapsed(self) -> float:
         return time.perf_counter() - self._started
 
-    def _go_on(self, iteration: int, solved: bool) -> bool:
-        """Whether iteration `iteration` runs: within max_iterations, or past it (until_solved)
-        until the first solution."""
-        return iteration <= self.task.max_iterations or (self.task.until_solved and not solved)
+    def _go_on(self, iteration: int, first_solution: int = 0) -> bool:
+        """Whether iteration `iteration` runs, given the first solution's iteration (0: none yet):
+        within max_iterations; past it only with the planner's own budget (until_solved), on to
+        the first solution and then improvement_iterations more (the star planners)."""
+        if iteration <= self.task.max_iterations:
+            return True
+        if not self.task.until_solved:
+            return False
+        return not first_solution or iteration <= first_solution + self._improvement
 
     def _edge_ok(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         return self.checker.check_edge(q0, q1).ok
@@ -145,7 +154,7 @@ class SeedRRT(Planner):
         tree = Tree(task.start)
         best, iteration = float(np.linalg.norm(task.start - task.goal)), 0
         for iteration in itertools.count(1):
-            if not self._go_on(iteration, False):
+            if not self._go_on(iteration):
                 return SearchResult(None, iteration - 1, tree.size, best, SearchStatus.ITERATIONS)
             if self._out_of_time():
                 return SearchResult(None, iteration - 1, tree.size, best, SearchStatus.TIME_LIMIT)
@@ -167,13 +176,14 @@ class SeedRRT(Planner):
                     SearchStatus.SOLVED,
                     self._elapsed(),
                     iteration,
+                    float(tree.cost[index]) + distance,
                 )
 
 
 class SeedRRTStar(SeedRRT):
-    """The seed's RRT*: runs max_iterations (and on to the first solution, until_solved);
-    choose-parent and rewiring within the neighbourhood radius of the new node; returns the
-    cheapest path into the goal region."""
+    """The seed's RRT*: runs max_iterations (until_solved: on to the first solution, then
+    improvement_iterations more); choose-parent and rewiring within the neighbourhood radius of
+    the new node; returns the cheapest path into the goal region."""
 
     name = "rrt_star"
 
@@ -212,9 +222,9 @@ class SeedRRTStar(SeedRRT):
         task = self.task
         tree = Tree(task.start)
         best = float(np.linalg.norm(task.start - task.goal))
-        first_time, first_iteration, goal_node = math.nan, 0, None
+        first_time, first_iteration, first_cost, goal_node = math.nan, 0, math.nan, None
         status, iteration = SearchStatus.ITERATIONS, 0
-        while self._go_on(iteration + 1, goal_node is not None):
+        while self._go_on(iteration + 1, first_iteration):
             if self._out_of_time():
                 status = SearchStatus.TIME_LIMIT
                 break
@@ -231,6 +241,9 @@ class SeedRRTStar(SeedRRT):
                 goal_node = self._goal_node(tree)
                 if not first_iteration:
                     first_time, first_iteration = self._elapsed(), iteration
+                    first_cost = float(tree.cost[goal_node]) + float(
+                        np.linalg.norm(tree.q[goal_node] - task.goal)
+                    )
         goal_node = self._goal_node(tree)
         if goal_node is None:
             return SearchResult(None, iteration, tree.size, best, status)
@@ -242,6 +255,7 @@ class SeedRRTStar(SeedRRT):
             SearchStatus.SOLVED,
             first_time,
             first_iteration,
+            first_cost,
         )
 
 
@@ -306,21 +320,13 @@ class RRTConnect(Planner):
         # Try the direct connection first: on a smooth manifold it often succeeds.
         index, arrived = self._connect(start_tree, task.goal)
         if arrived:
-            return SearchResult(
-                start_tree.path_to(index),
-                0,
-                start_tree.size + goal_tree.size,
-                0.0,
-                SearchStatus.SOLVED,
-                self._elapsed(),
-                0,
-            )
+            return self._solved(start_tree.path_to(index), 0, start_tree.size + goal_tree.size)
         trees, best, iteration = (
             [start_tree, goal_tree],
             float(np.linalg.norm(task.start - task.goal)),
             0,
         )
-        while self._go_on(iteration + 1, False):
+        while self._go_on(iteration + 1):
             if self._out_of_time():
                 return SearchResult(
                     None,
@@ -335,18 +341,17 @@ class RRTConnect(Planner):
                 distance, path = joined
                 best = min(best, distance)
                 if path is not None:
-                    return SearchResult(
-                        path,
-                        iteration,
-                        start_tree.size + goal_tree.size,
-                        0.0,
-                        SearchStatus.SOLVED,
-                        self._elapsed(),
-                        iteration,
-                    )
+                    return self._solved(path, iteration, start_tree.size + goal_tree.size)
             trees.reverse()
         return SearchResult(
             None, iteration, start_tree.size + goal_tree.size, best, SearchStatus.ITERATIONS
+        )
+
+    def _solved(self, path: np.ndarray, iteration: int, nodes: int) -> SearchResult:
+        """The trees joined at `iteration`: the first solution is the only one."""
+        length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+        return SearchResult(
+            path, iteration, nodes, 0.0, SearchStatus.SOLVED, self._elapsed(), iteration, length
         )
 
     def _grow(self, grow: Tree, other: Tree, grow_is_start: bool):

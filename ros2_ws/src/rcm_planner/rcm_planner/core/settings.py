@@ -44,9 +44,11 @@ class SeedSettings(ConnectSettings):
 
 @dataclass(frozen=True)
 class SeedStarSettings(SeedSettings):
-    """The seed's RRT*: choose-parent and rewiring within neighbourhood_radius [rad]."""
+    """The seed's RRT*: choose-parent and rewiring within neighbourhood_radius [rad]; with the
+    planner's own iteration budget, improvement_iterations more after the first solution."""
 
     neighbourhood_radius: float
+    improvement_iterations: int
 
 
 # Each planner's settings type; search.PLANNER_CLASSES holds the planners of these names.
@@ -57,6 +59,7 @@ SETTINGS_TYPES = {
     "rrt_connect": ConnectSettings,
 }
 PLANNER_NAMES = tuple(sorted(SETTINGS_TYPES))
+AT_LEAST_ZERO = ("goal_bias", "improvement_iterations")  # the other numbers must be positive
 KERNELS = ("native", "python")
 
 
@@ -81,7 +84,12 @@ def parse_settings(name: str, values: dict):
         )
     settings = settings_type(**values)
     for key in fields:
-        value, low = getattr(settings, key), 0.0 if key == "goal_bias" else None
+        value, low = getattr(settings, key), 0.0 if key in AT_LEAST_ZERO else None
+        if key == "improvement_iterations" and not (type(value) is int and 0 <= value <= 10**6):
+            raise ValueError(
+                f"planners.{name}.improvement_iterations must be a whole number in "
+                f"[0, 1000000], got {value!r}"
+            )
         if key == "projection":
             if not isinstance(value, bool):
                 raise ValueError(

@@ -1,11 +1,12 @@
 """`rcm demo` (the main job): bring everything up with the needle outside the patient, insert it
 through the port and move under the RCM to the seed's start, plan the seed problem with every
-planner and execute each plan on the MuJoCo iiwa (back to the start between runs), retract the
-needle out of the body and return home, map where else a port could go; record it all and
-report.
+planner for several seeds (their medians compared, comparison.py) and execute one plan of each on
+the MuJoCo iiwa (back to the start between runs), retract the needle out of the body and return
+home, map where else a port could go; record it all and report.
 
-Writes out/demo/: results.md and results.json (the planners' table), insertion.json (the insertion
-and retraction runs), rcm_error.png (executed RCM error over time per planner),
+Writes out/demo/: results.md and results.json (the executed planners' table), comparison.json
+(the planners' medians), summary.json (what the README's demo block is made of), insertion.json
+(the insertion and retraction runs), rcm_error.png (executed RCM error over time per planner),
 motion_<planner>.png, insertion.png and retraction.png (rendered strips of the executed motions
 with the patient), motion_<planner>.mp4, insertion.mp4 and retraction.mp4 (videos of them, see
 videos.py), port_map.png / port_map.json (the port reachability map of the torso, coarse),
@@ -21,8 +22,10 @@ import time
 from pathlib import Path
 
 from ..bringup import Bringup, domain_taken, standard_nodes
+from .comparison import COMPARISON_SEEDS, plan_seeds, star_settings
 from .report import DEMO_PLANNERS, DemoReport, print_hybrid, print_row
 from .session import DemoSession, contour_error
+from .summary import write_summary
 
 __all__ = ["DEMO_PLANNERS", "DemoReport", "DemoSession", "add_command", "contour_error", "main"]
 OUT = Path("out/demo")
@@ -44,6 +47,14 @@ def _run(session: DemoSession, report: DemoReport, bringup: Bringup, bag: Path) 
         session.hybrid("insertion", start=session.states.latest(), goal=problem.start)
     )
     print_hybrid(report.runs[-1])
+    began = time.monotonic()
+    report.comparison = [plan_seeds(session.client, problem, name) for name in DEMO_PLANNERS]
+    report.star = star_settings(session.planner.settings)
+    print(
+        f"{'comparison':>18}: {len(DEMO_PLANNERS)} planners x {len(COMPARISON_SEEDS)} seeds "
+        f"planned in {time.monotonic() - began:.1f} s",
+        flush=True,
+    )
     for planner in DEMO_PLANNERS:
         report.rows.append(session.run(planner))
         print_row(report.rows[-1])
@@ -79,6 +90,7 @@ def main(args) -> int:
         finally:
             session.close()
     print("\n" + report.write(out, session.data.tool(report.problem.goal)[1]))
+    write_summary(out, report, started)
     print(f"wrote {out}/ in {time.monotonic() - started:.0f} s")
     reasons = report.failures()
     if reasons:

@@ -12,6 +12,7 @@ import numpy as np
 from ..core import Problem
 from ..core.port_map import PortMapResult
 from ..ports import write_port_map
+from .comparison import comparison_sentences, comparison_table, shortest_possible
 
 DEMO_PLANNERS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 HYBRID_RUNS = ("insertion", "retraction")
@@ -139,6 +140,8 @@ class DemoReport:
     runs: list[dict] = field(default_factory=list)
     failure: str = ""
     port_map: PortMapResult | None = None
+    comparison: list[dict] = field(default_factory=list)  # comparison.plan_seeds per planner
+    star: dict = field(default_factory=dict)  # comparison.star_settings
 
     def failures(self) -> list[str]:
         """Why the demo failed (empty: it passed): a step that did not run or did not finish, an
@@ -146,6 +149,7 @@ class DemoReport:
         tolerance = self.problem.constraint.tolerance
         reasons = [self.failure] if self.failure else []
         missing = [name for name in DEMO_PLANNERS if name not in {r["planner"] for r in self.rows}]
+        missing += [] if self.comparison else ["the planner comparison"]
         missing += [name for name in HYBRID_RUNS if name not in {r["run"] for r in self.runs}]
         if missing and not self.failure:
             reasons.append(f"no result for {', '.join(missing)}")
@@ -171,7 +175,11 @@ class DemoReport:
         pictures; returns the markdown."""
         videos = self._videos(out, goal_tip)  # first: results.json tells of them
         text = f"# rcm demo: {self.problem.name}\n"
+        if self.comparison:
+            text += f"\n## Planners compared\n\n{self.comparison_text()}\n"
+            (out / "comparison.json").write_text(json.dumps(self.comparison, indent=1))
         if self.rows:
+            text += "\n## One plan of each, executed (seed 1)\n"
             text += f"\n{results_table(self.rows)}\n"
             _write_json(out / "results.json", self.rows)
             plot_rcm_error(self.rows, self.problem.constraint.tolerance, out / "rcm_error.png")
@@ -190,6 +198,13 @@ class DemoReport:
         (out / "results.md").write_text(text)
         self._render(out, goal_tip)
         return text
+
+    def comparison_text(self) -> str:
+        """The comparison's table and what its numbers say."""
+        sentences = comparison_sentences(
+            self.comparison, shortest_possible(self.problem), self.star
+        )
+        return f"{comparison_table(self.comparison)}\n\n{sentences}"
 
     def _videos(self, out: Path, goal_tip: np.ndarray) -> str:
         """An MP4 of every executed motion (each run's "video" entry says what it is); returns
