@@ -21,8 +21,11 @@ lint: setup
 	  && { python scripts/check_sizes.py || failed=1; } \
 	  && exit $$failed
 
+# Two pytest-xdist workers (TEST_WORKERS=N for more, at most 8), each in a ROS domain of its own
+# (tests/conftest.py); a module's tests stay on one worker, so its fixtures start once.
+TEST_WORKERS ?= 2
 test: lint
-	$(ENV) && python -m pytest tests -q -ra --durations=15
+	$(ENV) && python -m pytest tests -q -ra --durations=15 -n $(TEST_WORKERS) --dist loadscope
 
 bench: setup
 	$(ENV) && rcm bench
