@@ -273,3 +273,33 @@ def test_a_taken_port_is_one_clear_line_and_the_bringup_runs_on(processes, tmp_p
             if bringup.poll() is None:
                 os.killpg(bringup.pid, signal.SIGKILL)
                 bringup.wait()
+
+
+async def _drop_then_close(port: int) -> None:
+    """One client that drops its TCP connection (RST, as a killed browser tab), one that closes."""
+    dropped = await connect(port)
+    await asyncio.sleep(0.3)
+    dropped.transport.get_extra_info("socket").setsockopt(
+        socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0)
+    )
+    dropped.transport.abort()
+    await asyncio.sleep(0.3)
+    closed = await connect(port)
+    await closed.close()
+    await asyncio.sleep(0.5)
+
+
+def test_a_client_that_drops_its_connection_is_an_ordinary_disconnect(processes):
+    port = free_port()
+    live = processes.start(
+        "live",
+        [str(executable("rcm_planner", "live_view")), "--ros-args", "-p", f"port:={port}"],
+    )
+    asyncio.run(_drop_then_close(port))
+    os.killpg(live.pid, signal.SIGINT)
+    assert live.wait(20) == 0, processes.log(live)
+    log = processes.log(live)
+    assert "[ERROR]" not in log and "[WARN]" not in log, log
+    assert all(line.startswith("[INFO]") for line in log.splitlines() if "Error receiving" in line)
+    assert log.count("Foxglove client left without closing its connection") == 1, log
+    assert log.count("Foxglove: Connection closed by client") == 2, log

@@ -16,11 +16,13 @@ Streams
 
 Latched topics (the URDF, the markers, the constraint, the status) are sent again to each client
 that subscribes. Binds to localhost unless `host` says otherwise. A port that is taken is a
-one-line error and exit code 2.
+one-line error and exit code 2. The SDK's log goes to the node's ROS logger: clients coming and
+going at info, also a client that drops its connection without closing it (a closed tab).
 """
 
 from __future__ import annotations
 
+import logging
 import sys
 import threading
 
@@ -58,6 +60,42 @@ TF, MARKERS = "/tf", "/rcm_planner/markers"
 RESEND_PERIOD = 0.1  # s: how soon a new subscriber gets the latched messages
 
 
+# How a client that went away without a WebSocket close shows in the SDK's log: an ordinary
+# disconnect, not the error the SDK logs it as.
+DROPPED = ("Connection reset by peer", "Broken pipe", "without closing handshake")
+COMING_AND_GOING = ("Registered client", "Connection closed by client")  # the SDK's info lines
+
+
+class _SdkLog(logging.Handler):
+    """foxglove-sdk's Python log records ("foxglove.*") to a ROS logger: a client's connection and
+    disconnection at info, the SDK's other info at debug, a dropped connection at info."""
+
+    def __init__(self, logger):
+        super().__init__()
+        self.logger = logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = record.getMessage()
+        if any(text in message for text in DROPPED):
+            self.logger.info(f"Foxglove client left without closing its connection: {message}")
+        elif record.levelno >= logging.ERROR:
+            self.logger.error(message)
+        elif record.levelno >= logging.WARNING:
+            self.logger.warning(message)
+        elif message.startswith(COMING_AND_GOING):
+            self.logger.info(f"Foxglove: {message}")
+        else:
+            self.logger.debug(message)
+
+
+def _route_sdk_log(logger) -> None:
+    """Once per process and before the server starts (set_log_level's own rules)."""
+    sdk = logging.getLogger("foxglove")
+    sdk.addHandler(_SdkLog(logger))
+    sdk.propagate = False
+    foxglove.set_log_level("INFO")
+
+
 class _Subscribers:
     """foxglove-sdk server listener: notes the channels a client subscribed to (called from the
     server's thread; the node sends their latched messages from its own)."""
@@ -82,6 +120,7 @@ class LiveView(Node):
         port = self.declare_parameter("port", 8765, describe(description="TCP port"))
         self.host, self.port = host.value, port.value
         self.subscribers = _Subscribers()
+        _route_sdk_log(self.get_logger())
         try:
             self.server = foxglove.start_server(
                 name="rcm-planner",
