@@ -156,7 +156,7 @@ def _passing_report():
         }
         for name in ("insertion", "retraction")
     ]
-    return DemoReport(problem, rows, runs)
+    return DemoReport(problem, rows, runs, comparison=[{"planner": n} for n in DEMO_PLANNERS])
 
 
 def test_the_demo_rule_fails_each_way_it_should():
@@ -172,6 +172,7 @@ def test_the_demo_rule_fails_each_way_it_should():
         "missing row": lambda r: r.rows.pop(2),
         "missing run": lambda r: r.runs.pop(),
         "stopped": lambda r: setattr(r, "failure", "rrt: NO_SOLUTION"),
+        "no comparison": lambda r: r.comparison.clear(),
     }
     expected = {
         "over": "rrt_star",
@@ -180,6 +181,7 @@ def test_the_demo_rule_fails_each_way_it_should():
         "missing row": "informed_rrt_star",
         "missing run": "retraction",
         "stopped": "NO_SOLUTION",
+        "no comparison": "the planner comparison",
     }
     for name, change in cases.items():
         report = _passing_report()

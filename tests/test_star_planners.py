@@ -9,7 +9,7 @@ import pytest
 
 from rcm_planner.core import PlannerSettings, PlanRequest, RcmPlanner
 from rcm_planner.core.metrics import path_length
-from rcm_planner.demo.comparison import STARS, shortest_possible
+from rcm_planner.demo.comparison import STARS, comparison_sentences, shortest_possible
 
 SEEDS = range(1, 8)  # the demo's comparison seeds
 
@@ -83,3 +83,26 @@ def test_a_bad_improvement_budget_is_refused_naming_it(value):
     values["planners"]["rrt_star"]["improvement_iterations"] = value
     with pytest.raises(ValueError, match="planners.rrt_star.improvement_iterations must be"):
         PlannerSettings.from_dict(values)
+
+
+def test_the_comparisons_sentences_follow_the_numbers():
+    def row(name, first, search):
+        return {
+            "planner": name,
+            "first_solution_cost": first,
+            "search_cost": search,
+            "gain": first - search,
+            "returned_cost": 0.9,
+        }
+
+    star = {"improvement_iterations": 300, "goal_bias": 0.7}
+    rows = [
+        row("rrt", 0.96, 0.96),
+        row("rrt_star", 0.92, 0.91),
+        row("informed_rrt_star", 0.92, 0.90),
+    ]
+    said = comparison_sentences(rows, 0.8964, star)
+    assert "find shorter paths than RRT: 0.9100 and 0.9000 rad against 0.9600 rad" in said
+    assert "they gained 0.0100 and 0.0200 rad" in said and "70% of their samples" in said
+    rows[1]["search_cost"] = 0.97
+    assert "do NOT find shorter paths than RRT" in comparison_sentences(rows, 0.8964, star)

@@ -166,9 +166,9 @@ def test_the_watchdog_stops_a_needle_dragged_sideways_within_the_tolerance(syste
 def test_rcm_stop_brings_the_arm_to_rest_within_a_second(system):
     # About the needle (in the port), long enough to be running still when `rcm stop` has started
     # up and found the simulator on a loaded machine.
-    roll = trajectory(system.arm(), [0, 0, 0, 0, 0, 0, 1.5], 30.0)
+    roll = trajectory(system.arm(), [0, 0, 0, 0, 0, 0, 1.5], 20.0)  # 0.118 rad/s at most
     assert system.client.execute(roll, wait=False) is None
-    system.moving(0.1)
+    system.moving(0.05)
     stop = subprocess.run(
         [shutil.which("rcm"), "stop"], capture_output=True, text=True, timeout=30
     )

@@ -107,7 +107,7 @@ def comparison_sentences(rows: list[dict], bound: float, star: dict) -> str:
     returned = [r["returned_cost"] for r in rows]
     return " ".join(
         [
-            f"RRT* and Informed RRT* find {'shorter' if shorter else 'NOT shorter'} paths than "
+            f"RRT* and Informed RRT* {'find' if shorter else 'do NOT find'} shorter paths than "
             f"RRT: {costs[0]:.4f} and {costs[1]:.4f} rad against {rrt['search_cost']:.4f} rad "
             f"({_percent(costs[0], rrt['search_cost'])} and "
             f"{_percent(costs[1], rrt['search_cost'])} less), by choosing each new node's "
