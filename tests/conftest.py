@@ -67,8 +67,9 @@ class Processes:
                 self.log(process) for process, _ in self.running
             )
 
-    def start_node(self, name: str, package: str, program: str, **parameters):
-        """A node of the project (its installed executable) with ROS parameters."""
+    def start_node(self, name: str, package: str, program: str, env=None, **parameters):
+        """A node of the project (its installed executable) with ROS parameters (env: its
+        environment, e.g. standin_env's)."""
         from rcm_planner.bringup import executable
 
         def value(v) -> str:
@@ -79,7 +80,7 @@ class Processes:
 
         settings = [a for k, v in parameters.items() for a in ("-p", f"{k}:={value(v)}")]
         arguments = ["--ros-args", *settings] if settings else []
-        return self.start(name, [str(executable(package, program)), *arguments])
+        return self.start(name, [str(executable(package, program)), *arguments], env=env)
 
     def start_sim_at_home_and_planner(self, problem) -> tuple[subprocess.Popen, subprocess.Popen]:
         """The simulator (the arm at `problem`'s home, its scene) and planner_node."""
@@ -181,3 +182,12 @@ def planner_alone(tmp_path_factory):
                 client.destroy()
     finally:
         processes.stop_all()
+
+
+@pytest.fixture(scope="session")
+def standin_env() -> dict[str, str]:
+    """The environment of processes that see the stand-in control_msgs and tf2_msgs (a full ROS
+    install's code paths; tests/standin_overlay.py builds them once)."""
+    from standin_overlay import build_overlay, overlay_environment
+
+    return overlay_environment(build_overlay())

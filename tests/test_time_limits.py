@@ -164,7 +164,7 @@ def test_a_controller_that_never_answers_fails_the_execution_after_its_wait(
     duration = response.trajectory.points[-1].time_from_start
     expected = duration.sec + 1e-9 * duration.nanosec + RESULT_MARGIN
     assert response.error_code == PlanPath.Response.EXECUTION_FAILED, response.message
-    assert f"no result from the simulator within {expected:.0f} s (goal canceled)" in (
+    assert f"no result from /iiwa/execute_trajectory within {expected:.0f} s (goal canceled)" in (
         response.message
     )
     assert "accepted a goal" in processes.log(controller)

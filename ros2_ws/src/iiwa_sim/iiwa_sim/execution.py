@@ -17,7 +17,6 @@ import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 
-from iiwa_needle_description import JOINT_NAMES
 from rcm_msgs.action import ExecuteTrajectory
 
 from .physics import GoalState, Snapshot
@@ -192,9 +191,16 @@ class ExecutionServer:
                 goal_handle.publish_feedback(self._messages.feedback(goal_id, snapshot, point))
 
 
-def follow_joint_trajectory_messages():
-    """control_msgs/action/FollowJointTrajectory where control_msgs is installed (a full ROS 2
-    install; not on PyPI), else None."""
+def duration_msg(seconds: float):
+    from builtin_interfaces.msg import Duration
+
+    nanoseconds = round(seconds * 1e9)
+    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def follow_joint_trajectory_messages(name: str, joint_names: list[str]):
+    """control_msgs/action/FollowJointTrajectory at `name` where control_msgs is installed (a full
+    ROS 2 install; not on PyPI), else None. joint_names: the simulator's names of joints 1..7."""
     try:
         from control_msgs.action import FollowJointTrajectory
     except ImportError:
@@ -203,12 +209,11 @@ def follow_joint_trajectory_messages():
 
     class FollowJointTrajectoryMessages:
         action = FollowJointTrajectory
-        name = "/iiwa/follow_joint_trajectory"
         codes = {
             "succeeded": FollowJointTrajectory.Result.SUCCESSFUL,
             "invalid": FollowJointTrajectory.Result.INVALID_GOAL,
             "preempted": FollowJointTrajectory.Result.SUCCESSFUL,  # aborted; the string says why
-            "canceled": FollowJointTrajectory.Result.SUCCESSFUL,
+            "canceled": FollowJointTrajectory.Result.SUCCESSFUL,  # as JTC; the status says it
             # stopped by the supervisor (watchdog, path or goal time tolerance), as JTC reports it
             "aborted": FollowJointTrajectory.Result.PATH_TOLERANCE_VIOLATED,
         }
@@ -223,8 +228,11 @@ def follow_joint_trajectory_messages():
 
         @staticmethod
         def feedback(goal_id: int, snapshot: Snapshot, point):
-            feedback = FollowJointTrajectory.Feedback(joint_names=list(JOINT_NAMES))
-            feedback.desired = JointTrajectoryPoint(positions=snapshot.commanded.tolist())
+            feedback = FollowJointTrajectory.Feedback(joint_names=list(joint_names))
+            feedback.desired = JointTrajectoryPoint(
+                positions=snapshot.commanded.tolist(),
+                time_from_start=duration_msg(max(0.0, snapshot.goal_time)),
+            )
             feedback.actual = JointTrajectoryPoint(
                 positions=snapshot.positions.tolist(), velocities=snapshot.velocities.tolist()
             )
@@ -239,4 +247,5 @@ def follow_joint_trajectory_messages():
                 error_code=cls.codes[outcome], error_string=f"{outcome}: {message}"
             )
 
+    FollowJointTrajectoryMessages.name = name
     return FollowJointTrajectoryMessages

@@ -56,6 +56,17 @@ PARAMETERS = {  # name: (default, description); a type instead of a default: uns
         "s after a trajectory's end for every joint to be within 1e-4 rad of its last point, "
         "else the goal is aborted",
     ),
+    "joint_names": (
+        list(JOINT_NAMES),
+        "the names of joints 1..7 in joint states, trajectories and feedback (the model's "
+        "by default; lbr_A1..lbr_A7 to stand in for lbr_fri_ros2_stack)",
+    ),
+    "joint_states_topic": ("/joint_states", "where the joint states go"),
+    "follow_joint_trajectory_action": (
+        "/iiwa/follow_joint_trajectory",
+        "name of the control_msgs/action/FollowJointTrajectory server (where control_msgs is "
+        "installed), as a joint_trajectory_controller's",
+    ),
     "max_acceleration": (
         2.0,
         "rad/s^2: the deceleration of every stop (cancel, watchdog, /iiwa/stop) and the limit "
@@ -92,6 +103,13 @@ def limits(values: dict) -> Limits:
         deceleration=values["max_acceleration"],
         velocity=velocity_limits(),
     )
+
+
+def joint_names(values: dict) -> list[str]:
+    names = list(values["joint_names"])
+    if len(names) != 7 or len(set(names)) != 7 or not all(names):
+        raise ValueError(f"joint_names must be 7 distinct names (joints 1..7), got {names}")
+    return names
 
 
 def publish_every(physics_rate: float, publish_rate: float, logger) -> int:

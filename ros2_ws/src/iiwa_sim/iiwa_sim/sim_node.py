@@ -7,7 +7,8 @@ its own, paced to real_time_factor times wall-clock time; each joint's position 
 current goal's reference, with the reference velocity fed forward.
 
 Publishes
-  /joint_states (sensor_msgs/JointState), every 1/publish_rate s of sim time: name iiwa_joint_1..7,
+  /joint_states (joint_states_topic; sensor_msgs/JointState), every 1/publish_rate s of sim
+      time: name iiwa_joint_1..7 (joint_names),
       position [rad], velocity [rad/s], effort [Nm] (servo torque; gravity is compensated apart).
       header.stamp: sim time with publish_clock, else its wall-clock time on the physics' schedule.
   /clock (rosgraph_msgs/Clock), with publish_clock only; /tf, /tf_static where tf2_msgs is
@@ -23,7 +24,8 @@ Actions (iiwa_sim.execution)
   /iiwa/execute_trajectory (rcm_msgs/action/ExecuteTrajectory): a trajectory with feedback
       (progress, measured positions, live RCM error for a given port) and a result code; cancel
       stops the arm smoothly along the trajectory. /iiwa/follow_joint_trajectory
-      (control_msgs/action/FollowJointTrajectory) too where control_msgs is installed.
+      (follow_joint_trajectory_action; control_msgs/action/FollowJointTrajectory) too where
+      control_msgs is installed: a supervisor's stop ends it PATH_TOLERANCE_VIOLATED, as JTC.
 
 Subscribes
   /iiwa/joint_trajectory (trajectory_msgs/JointTrajectory), as ros2_control's
@@ -55,7 +57,10 @@ Parameters (read-only; `ros2 param describe` shows each one's default and meanin
       (table, patient, ...) are drawn in the model as static shapes without contacts, e.g. the
       planner's problem, and whose patient body tells the watchdog where the needle is in the
       patient; "" = none (the RCM is then kept everywhere);
-  start_tolerance [rad], path_tolerance [rad], goal_time_tolerance [s], max_acceleration [rad/s^2].
+  start_tolerance [rad], path_tolerance [rad], goal_time_tolerance [s], max_acceleration [rad/s^2];
+  joint_names, joint_states_topic, follow_joint_trajectory_action: to stand in for another
+      controller (lbr_fri_ros2_stack: lbr_A1..lbr_A7, /lbr/joint_states,
+      /lbr/joint_trajectory_controller/follow_joint_trajectory).
 SIGINT and SIGTERM (any number of them) stop it cleanly.
 """
 
@@ -79,7 +84,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
-from iiwa_needle_description import JOINT_NAMES, DescriptionError, mjcf, urdf_path
+from iiwa_needle_description import DescriptionError, mjcf, urdf_path
 from rcm_msgs.msg import RcmConstraint, TrajectoryStatus
 from rcm_node_tools import (
     SPIN_TIMEOUT,
@@ -124,6 +129,8 @@ class SimNode(Node):
         joined = time.monotonic()
         self._domain_lock = claim_domain("simulator")
         value = settings.declare(self)
+        self.joint_names = settings.joint_names(value)
+        self._topics = value["joint_states_topic"], value["follow_joint_trajectory_action"]
         self._rtf, self._publish_clock = value["real_time_factor"], value["publish_clock"]
         if not (math.isfinite(self._rtf) and self._rtf >= 0.0):
             raise ValueError(
@@ -163,7 +170,7 @@ class SimNode(Node):
         )
 
     def _create_interfaces(self) -> None:
-        self._joint_state_pub = self.create_publisher(JointState, "/joint_states", 10)
+        self._joint_state_pub = self.create_publisher(JointState, self._topics[0], 10)
         self._clock_pub = (
             self.create_publisher(Clock, "/clock", 10) if self._publish_clock else None
         )
@@ -189,7 +196,10 @@ class SimNode(Node):
             RcmConstraint, "/rcm_planner/rcm_constraint", self._on_constraint, LATCHED
         )
         self._outcomes = Outcomes()
-        kinds = [ExecuteTrajectoryMessages, follow_joint_trajectory_messages()]
+        kinds = [
+            ExecuteTrajectoryMessages,
+            follow_joint_trajectory_messages(self._topics[1], self.joint_names),
+        ]
         self._servers = [
             ExecutionServer(self, messages, self._outcomes) for messages in kinds if messages
         ]
@@ -219,6 +229,7 @@ class SimNode(Node):
             [p.accelerations for p in points],
             self.physics.lower,
             self.physics.upper,
+            self.joint_names,
         )
 
     def submit(
@@ -292,7 +303,7 @@ class SimNode(Node):
         if self._clock_pub is not None:
             self._clock_pub.publish(Clock(clock=stamp))
         msg = JointState(
-            name=list(JOINT_NAMES),
+            name=self.joint_names,
             position=snapshot.positions.tolist(),
             velocity=snapshot.velocities.tolist(),
             effort=snapshot.efforts.tolist(),

@@ -48,21 +48,21 @@ def check_positions(
     return q
 
 
-def joint_order(names: Sequence[str]) -> np.ndarray:
-    """For each of JOINT_NAMES, its index in names; names must be exactly those joints, any
-    order."""
+def joint_order(names: Sequence[str], expected: Sequence[str] = JOINT_NAMES) -> np.ndarray:
+    """For each of `expected` (the simulator's names of joints 1..7), its index in names; names
+    must be exactly those joints, any order."""
     names = list(names)
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise GoalError(f"duplicate joint names {duplicates}")
-    missing = [n for n in JOINT_NAMES if n not in names]
-    unknown = [n for n in names if n not in JOINT_NAMES]
+    missing = [n for n in expected if n not in names]
+    unknown = [n for n in names if n not in expected]
     if missing or unknown:
         raise GoalError(
-            f"joint names must be exactly {list(JOINT_NAMES)} in any order: "
+            f"joint names must be exactly {list(expected)} in any order: "
             f"missing {missing}, unknown {unknown}"
         )
-    return np.array([names.index(n) for n in JOINT_NAMES])
+    return np.array([names.index(n) for n in expected])
 
 
 def check_trajectory(
@@ -73,13 +73,15 @@ def check_trajectory(
     accelerations: Sequence[Sequence[float]],
     lower: np.ndarray,
     upper: np.ndarray,
+    expected: Sequence[str] = JOINT_NAMES,
 ) -> Trajectory:
     """The Trajectory of a JointTrajectory's content (per point: time_from_start, positions and the
-    possibly empty velocities and accelerations, in the order of names), or GoalError.
+    possibly empty velocities and accelerations, in the order of names), or GoalError. expected:
+    the simulator's names of joints 1..7.
 
     Accelerations are not used, but are checked like velocities so that no bad number passes.
     """
-    order = joint_order(names)
+    order = joint_order(names, expected)
     if len(times) == 0:
         raise GoalError("no points")
     t = np.asarray(times, dtype=float)

@@ -26,6 +26,22 @@ planner_node:
     insertion_speed: 0.005          # m/s
     insertion_acceleration: 0.02    # m/s^2
     insertion_step: 0.001           # m
+    # Where execute: true sends plans, and where the measured state comes from (the README's
+    # "Real controllers"). controller_interface: execute_trajectory (our simulator's
+    # rcm_msgs/action/ExecuteTrajectory, which keeps the RCM itself) or follow_joint_trajectory
+    # (control_msgs/action/FollowJointTrajectory of any ros2_control joint_trajectory_controller;
+    # needs control_msgs). joint_names: the controller's and the joint states' names of the
+    # iiwa's joints 1..7, in that order (lbr_fri_ros2_stack: lbr_A1..lbr_A7).
+    controller_interface: execute_trajectory
+    controller_action: /iiwa/execute_trajectory
+    joint_names: [iiwa_joint_1, iiwa_joint_2, iiwa_joint_3, iiwa_joint_4, iiwa_joint_5, iiwa_joint_6, iiwa_joint_7]
+    joint_states_topic: /joint_states
+    # follow_joint_trajectory goals: path_tolerance of every joint [rad] (a JTC knows no RCM: the
+    # planner cancels the goal when the measured RCM error passes the tolerance) and
+    # goal_time_tolerance [s]; their goal_tolerance is start_tolerance, so the next plan can
+    # start where the arm stopped.
+    controller_path_tolerance: 0.05
+    controller_goal_time_tolerance: 1.0
     # Which checks are on (each overrides the problem's value).
     checks:
       orientation: true

@@ -1,6 +1,7 @@
 """Executing a trajectory on the arm: a client of the simulator's (controller's)
 /iiwa/execute_trajectory action (rcm_msgs/action/ExecuteTrajectory), shared by planner_node
-(`execute: true`) and RcmPlannerClient.execute / cancel.
+(`execute: true`) and RcmPlannerClient.execute / cancel; or, with another interface
+(controller.FollowJointTrajectoryInterface), of any joint_trajectory_controller.
 
 An execution succeeds only when the controller accepted the goal and reported it finished: no
 answer, no server, a rejection, a preemption or a simulator that stops sending joint states are
@@ -68,26 +69,73 @@ def duration_of(trajectory: JointTrajectory) -> float:
     return 0.0 if last is None else last.sec + 1e-9 * last.nanosec
 
 
+class ExecuteTrajectoryInterface:
+    """The simulator's rcm_msgs/action/ExecuteTrajectory: the constraint in the goal (its
+    watchdog keeps it), the live RCM error and time in the feedback, where the arm stopped in the
+    result."""
+
+    action = ExecuteTrajectory
+
+    def __init__(self, name: str = ACTION):
+        self.name = name
+
+    def goal(self, trajectory: JointTrajectory, rcm_point, constraint):
+        goal = ExecuteTrajectory.Goal(
+            trajectory=JointTrajectory(
+                joint_names=trajectory.joint_names, points=trajectory.points
+            )
+        )
+        if rcm_point is not None:
+            goal.rcm_point = [
+                Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))
+            ]
+        if constraint is not None:
+            goal.rcm = [constraint_to_msg(constraint)]
+        return goal
+
+    @staticmethod
+    def feedback(message):
+        """What the watch reads (time_from_start [s]): the feedback itself."""
+        return message
+
+    @staticmethod
+    def outcome(response) -> ExecutionOutcome:
+        """An ended goal's outcome (response: the get_result response: status and result)."""
+        result = response.result
+        known = result.error_code in ExecutionCode._value2member_map_
+        code = ExecutionCode(result.error_code) if known else ExecutionCode.ABORTED
+        message = (
+            f"preempted by a newer trajectory ({result.message})"
+            if code == ExecutionCode.PREEMPTED
+            else result.message
+        )
+        return ExecutionOutcome(code, message, result.goal_id, list(result.final_positions))
+
+
 @dataclass
 class Execution:
-    """A goal the controller accepted: its handle, and the latest feedback."""
+    """A goal the controller accepted: its handle, and the latest feedback (as the interface
+    gives it)."""
 
     duration: float  # s, the trajectory's
+    interface: object
     handle: object = None  # rclpy ClientGoalHandle
-    feedback: ExecuteTrajectory.Feedback | None = None
+    feedback: object = None
 
     def on_feedback(self, message) -> None:
-        self.feedback = message.feedback
+        self.feedback = self.interface.feedback(message.feedback)
 
 
 class TrajectoryExecutor:
-    """A node's client of /iiwa/execute_trajectory (one action client for any number of goals).
-    `wait(future, timeout) -> bool` waits for an rclpy future: by spinning the node (a client that
-    owns its executor) or by polling it (a node spun by other threads)."""
+    """A node's client of the controller's action (one action client for any number of goals;
+    interface: ExecuteTrajectoryInterface by default). `wait(future, timeout) -> bool` waits for
+    an rclpy future: by spinning the node (a client that owns its executor) or by polling it (a
+    node spun by other threads)."""
 
-    def __init__(self, node, wait: Callable, callback_group=None):
+    def __init__(self, node, wait: Callable, callback_group=None, interface=None):
+        self.interface = interface or ExecuteTrajectoryInterface()
         self._client = RecordingActionClient(
-            node, ExecuteTrajectory, ACTION, callback_group=callback_group
+            node, self.interface.action, self.interface.name, callback_group=callback_group
         )
         self._wait = wait
 
@@ -100,35 +148,26 @@ class TrajectoryExecutor:
         """Send the goal (constraint: the core RcmConstraint the controller's watchdog keeps;
         None: the planner's latched one): the Execution once the controller accepted it, else the
         outcome saying why not."""
+        name = self.interface.name
         if not self._client.wait_for_server(timeout_sec=SERVER_WAIT):
             return ExecutionOutcome(
                 ExecutionCode.UNAVAILABLE,
-                f"no {ACTION} action server within {SERVER_WAIT:g} s (is the simulator running?)",
+                f"no {name} action server within {SERVER_WAIT:g} s (is the controller running?)",
             )
-        goal = ExecuteTrajectory.Goal(
-            trajectory=JointTrajectory(
-                joint_names=trajectory.joint_names, points=trajectory.points
-            )
-        )
-        if rcm_point is not None:
-            goal.rcm_point = [
-                Point(x=float(rcm_point[0]), y=float(rcm_point[1]), z=float(rcm_point[2]))
-            ]
-        if constraint is not None:
-            goal.rcm = [constraint_to_msg(constraint)]
-        execution = Execution(duration_of(trajectory))
+        goal = self.interface.goal(trajectory, rcm_point, constraint)
+        execution = Execution(duration_of(trajectory), self.interface)
         future = self._client.send_goal_async(goal, feedback_callback=execution.on_feedback)
         if not self._wait(future, ANSWER_WAIT):
             # Never a robot that moves after its execution was reported failed.
             future.add_done_callback(_cancel_if_accepted)
             return ExecutionOutcome(
                 ExecutionCode.NO_ANSWER,
-                f"{ACTION} did not answer the goal within {ANSWER_WAIT:g} s (canceled if it "
+                f"{name} did not answer the goal within {ANSWER_WAIT:g} s (canceled if it "
                 "accepts it later)",
             )
         execution.handle = future.result()
         if not execution.handle.accepted:
-            return ExecutionOutcome(ExecutionCode.INVALID_GOAL, f"{ACTION} refused the goal")
+            return ExecutionOutcome(ExecutionCode.INVALID_GOAL, f"{name} refused the goal")
         return execution
 
     def result(
@@ -151,17 +190,9 @@ class TrajectoryExecutor:
                 execution.handle.cancel_goal_async()  # the goal may still run: stop it
                 return ExecutionOutcome(
                     ExecutionCode.NO_ANSWER,
-                    f"no result from the simulator within {timeout:.0f} s (goal canceled)",
+                    f"no result from {self.interface.name} within {timeout:.0f} s (goal canceled)",
                 )
-        result = future.result().result
-        known = result.error_code in ExecutionCode._value2member_map_
-        code = ExecutionCode(result.error_code) if known else ExecutionCode.ABORTED
-        message = (
-            f"preempted by a newer trajectory ({result.message})"
-            if code == ExecutionCode.PREEMPTED
-            else result.message
-        )
-        return ExecutionOutcome(code, message, result.goal_id, list(result.final_positions))
+        return self.interface.outcome(future.result())
 
     def execute(
         self,

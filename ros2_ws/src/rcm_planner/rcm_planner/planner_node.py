@@ -15,10 +15,13 @@ Publishes /rcm_planner/trajectory    trajectory_msgs/JointTrajectory (reliable, 
           /rcm_planner/rcm_error     std_msgs/Float64 (m, live, from /joint_states)
           /rcm_planner/rcm_tolerance std_msgs/Float64 (m, the active tolerance, with each error:
                                      what plots draw the error against)
-Subscribes /joint_states             sensor_msgs/JointState (start of requests with an empty start)
+Subscribes /joint_states             sensor_msgs/JointState (start of requests with an empty start;
+                                     joint_states_topic, names joint_names)
 Action client /iiwa/execute_trajectory rcm_msgs/action/ExecuteTrajectory, for requests with
                                      execute: true (the response succeeds only once the controller
-                                     finished the goal)
+                                     finished the goal); controller_action and
+                                     controller_interface: follow_joint_trajectory for any
+                                     joint_trajectory_controller (controller.py)
 
 Parameters mirror config/planner_node.yaml (problem, default_planner, checks.*, planners.<name>.*,
 ...). Requests are served concurrently (reentrant callback group, multi-threaded executor). SIGINT
@@ -50,6 +53,7 @@ from rcm_node_tools import (
 )
 from rcm_node_tools.qos import LATCHED, SERVICES
 
+from .controller import controller_interface
 from .conversions import (
     constraint_from_msg,
     metrics_to_msg,
@@ -98,7 +102,10 @@ class PlannerNode(Node):
             self, self.robot, self.planner.problem.obstacles, lambda: self.port_map.markers
         )
         self._plan_info = PlanInfoPublisher(self, LATCHED, self.planner)
-        self._executor = TrajectoryExecutor(self, poll_future)
+        self.joint_names = self.planner.settings.joint_names  # the controller's, model order
+        self._executor = TrajectoryExecutor(
+            self, poll_future, interface=controller_interface(self.planner.settings)
+        )
         self.state_listener = self._joint_state_listener(state_listener_args)
         refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
         self.create_service(
@@ -139,12 +146,13 @@ class PlannerNode(Node):
         )
         self._rcm_error_pub = listener.create_publisher(Float64, "/rcm_planner/rcm_error", 10)
         self._tolerance_pub = listener.create_publisher(Float64, "/rcm_planner/rcm_tolerance", 10)
-        listener.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
+        topic = self.planner.settings.joint_states_topic
+        listener.create_subscription(JointState, topic, self._on_joint_state, 10)
         return listener
 
     # -- inputs ---------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
-        q = positions_by_name(msg.name, msg.position, self.robot.joint_names)
+        q = positions_by_name(msg.name, msg.position, self.joint_names)
         if q is None:
             return
         with self._state_lock:
@@ -230,7 +238,7 @@ class PlannerNode(Node):
             if measured is None:
                 need = "start is empty" if start is None else "execute: true checks the start"
                 return self._fail(response, ErrorCode.NO_JOINT_STATE, f"{need} and {why}")
-            tolerance, names = self.planner.settings.start_tolerance, self.robot.joint_names
+            tolerance, names = self.planner.settings.start_tolerance, self.joint_names
             if start is not None and (why := start_mismatch(start, measured, tolerance, names)):
                 return self._fail(response, ErrorCode.INVALID_START, f"not executed: {why}")
             start = measured if start is None else start
@@ -297,7 +305,7 @@ class PlannerNode(Node):
         response.metrics = metrics_to_msg(result.metrics)
         if not result.success:
             return self._fail(response, result.code, result.message)
-        trajectory = trajectory_to_msg(result.trajectory, self.robot.joint_names)
+        trajectory = trajectory_to_msg(result.trajectory, self.joint_names)
         trajectory.header.stamp = self.get_clock().now().to_msg()
         response.trajectory = trajectory
         response.success, response.error_code, response.message = (

@@ -61,6 +61,7 @@ SETTINGS_TYPES = {
 PLANNER_NAMES = tuple(sorted(SETTINGS_TYPES))
 AT_LEAST_ZERO = ("goal_bias", "improvement_iterations")  # the other numbers must be positive
 KERNELS = ("native", "python")
+CONTROLLER_INTERFACES = ("execute_trajectory", "follow_joint_trajectory")
 
 
 def parse_settings(name: str, values: dict):
@@ -110,6 +111,26 @@ def parse_settings(name: str, values: dict):
     return settings
 
 
+def check_controller(values: dict) -> None:
+    """The controller's settings, or ValueError naming the one that is wrong."""
+    if values["controller_interface"] not in CONTROLLER_INTERFACES:
+        raise ValueError(
+            f"controller_interface must be one of {', '.join(CONTROLLER_INTERFACES)}, got "
+            f"{values['controller_interface']!r}"
+        )
+    names = list(values["joint_names"])
+    if len(names) != 7 or len(set(names)) != 7 or not all(isinstance(n, str) and n for n in names):
+        raise ValueError(f"joint_names must be 7 distinct names (joints 1..7), got {names}")
+    for key in ("controller_action", "joint_states_topic"):
+        if not (isinstance(values[key], str) and values[key]):
+            raise ValueError(f"{key} must be a topic or action name, got {values[key]!r}")
+    for key in ("controller_path_tolerance", "controller_goal_time_tolerance"):
+        if not (isinstance(values[key], (int, float)) and math.isfinite(values[key])):
+            raise ValueError(f"{key} must be a finite number, got {values[key]!r}")
+        if values[key] <= 0:
+            raise ValueError(f"{key} must be > 0, got {values[key]!r}")
+
+
 @dataclass(frozen=True)
 class PlannerSettings:
     """planner_node's parameters (see config/planner_node.yaml for each one's meaning and unit)."""
@@ -130,6 +151,12 @@ class PlannerSettings:
     insertion_speed: float
     insertion_acceleration: float
     insertion_step: float
+    controller_interface: str  # CONTROLLER_INTERFACES
+    controller_action: str
+    joint_names: list  # the controller's names of the model's joints, in the model's order
+    joint_states_topic: str
+    controller_path_tolerance: float  # rad
+    controller_goal_time_tolerance: float  # s
     checks: dict  # CheckSettings fields overriding the problem's
     planners: dict  # planner name -> its settings (search.ConnectSettings, SeedSettings, ...)
 
@@ -167,8 +194,16 @@ class PlannerSettings:
                 f"default_planner {values['default_planner']!r} is not one of "
                 f"{', '.join(PLANNER_NAMES)}"
             )
+        check_controller(values)
         parsed = {name: parse_settings(name, dict(planners[name])) for name in PLANNER_NAMES}
-        return cls(**{**values, "checks": dict(values["checks"]), "planners": parsed})
+        return cls(
+            **{
+                **values,
+                "joint_names": list(values["joint_names"]),
+                "checks": dict(values["checks"]),
+                "planners": parsed,
+            }
+        )
 
     def as_dict(self) -> dict:
         """Nested plain values, as in the YAML (planner_node declares them as parameters)."""
