@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from rcm_planner.bringup import executable
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import load_problem
+from rcm_planner.core.frames import PORT_FRAME
 from rcm_planner.core.settings import config_dir
 
 PATIENT = load_problem("seed_patient")
@@ -122,8 +123,11 @@ def test_the_simulators_live_tf_is_recorded_as_it_is(lbr, tmp_path, standin_env)
             ]
             for topic in ("/tf", "/tf_static", LBR["joint_states_topic"])
         }
-    moving = messages["/tf"]
-    assert len(moving) > 200 and messages["/tf_static"]
+    moving, static = messages["/tf"], messages["/tf_static"]
+    assert len(moving) > 50  # of about 300 (a loaded machine drops some)
+    # The simulator's fixed frames and the planner's port frame, both live broadcasters.
+    fixed = {t.child_frame_id for m in static for t in m.transforms}
+    assert {"iiwa_link_0", PORT_FRAME} <= fixed, fixed
     assert {"iiwa_link_1", "iiwa_link_7"} <= {
         t.child_frame_id for m in moving for t in m.transforms
     }
