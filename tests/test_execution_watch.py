@@ -50,10 +50,10 @@ def test_execution_progress_is_a_line_every_two_seconds_and_at_the_end():
     import io
     from types import SimpleNamespace
 
-    from rcm_planner.cli_service import progress_lines
+    from rcm_planner.cli_service import ProgressLines
 
     out = io.StringIO()
-    show = progress_lines(every=2.0, out=out)
+    show = ProgressLines(every=2.0, out=out)
     for k in range(116):  # every 0.05 s up to 5.75 s, then the end polled three times
         show(SimpleNamespace(time_from_start=k / 20, progress=k / 120, rcm_error=2.1e-5))
     for _ in range(3):
@@ -61,3 +61,9 @@ def test_execution_progress_is_a_line_every_two_seconds_and_at_the_end():
     lines = out.getvalue().splitlines()
     assert [line.split()[0] for line in lines] == ["0.0", "2.0", "4.0", "6.0"]
     assert lines[1].endswith("( 33%), RCM error 0.021 mm") and lines[-1].endswith("(100%)")
+    show.finish(True, 6.0)  # the end was shown: not again
+    assert out.getvalue().splitlines() == lines
+    short = ProgressLines(every=2.0, out=out)
+    short(SimpleNamespace(time_from_start=0.1, progress=0.07, rcm_error=math.nan))
+    short.finish(True, 1.39)  # its last feedback came before the end
+    assert out.getvalue().splitlines()[-2:] == ["     0.1 s (  7%)", "     1.4 s (100%)"]

@@ -11,21 +11,24 @@ import threading
 import numpy as np
 
 from .core import PLANNER_NAMES, ErrorCode
+from .execution import duration_of
 
 
 class AngleError(ValueError):
     pass
 
 
-def _first(metrics) -> str:
-    """Where the search's first solution came, when the search went on improving it."""
-    if metrics.iterations <= metrics.first_solution_iteration:
-        return ""
-    return (
-        f" (first solution {metrics.first_solution_cost:.4f} rad with the rest to the goal, "
-        f"at sample "
-        f"{metrics.first_solution_iteration} of {metrics.iterations})"
-    )
+def _print_search(metrics) -> None:
+    """The search's path, and its first solution when the search went on improving it (costs:
+    length plus the rest of the way to the goal, as the star planners count them)."""
+    print(f"  search path     {metrics.search_path_length:10.4f} rad")
+    if metrics.iterations > metrics.first_solution_iteration:
+        cost = metrics.search_path_length + metrics.distance_to_goal
+        print(
+            f"  first solution  {metrics.first_solution_cost:10.4f} rad at sample "
+            f"{metrics.first_solution_iteration}, improved to {cost:.4f} by sample "
+            f"{metrics.iterations} (costs: length + the rest to the goal)"
+        )
 
 
 def _print_plan(response) -> None:
@@ -41,7 +44,7 @@ def _print_plan(response) -> None:
         print(f"  tree nodes      {metrics.nodes:10d}")
         print(f"  path length     {metrics.path_length:10.4f} rad")
         if math.isfinite(metrics.search_path_length):  # a PlanPath response
-            print(f"  search path     {metrics.search_path_length:10.4f} rad{_first(metrics)}")
+            _print_search(metrics)
         print(f"  distance to goal{metrics.distance_to_goal:10.2e} rad")
         print(f"  max RCM error   {metrics.max_rcm_error * 1e3:10.4f} mm")
         print(f"  waypoints       {metrics.waypoints:10d}")
@@ -121,29 +124,34 @@ def _with_client(
 PROGRESS_EVERY = 2.0  # s of trajectory time between two progress lines
 
 
-def progress_lines(every: float = PROGRESS_EVERY, out=sys.stderr):
+class ProgressLines:
     """An on_feedback for RcmPlannerClient.execute: a line every `every` s of the trajectory
     (time, share done, the RCM error where the feedback has one), so that a long execution is
-    not silent; one line each, also in a pipe."""
-    shown = {"at": -every, "end": False}
+    not silent; one line each, also in a pipe. finish() adds the end's line when no feedback
+    reached it (the last one of a short motion may come before its end)."""
 
-    def show(feedback) -> None:
+    def __init__(self, every: float = PROGRESS_EVERY, out=sys.stderr):
+        self.every, self.out = every, out
+        self.at, self.ended = -every, False
+
+    def __call__(self, feedback) -> None:
         if feedback.progress >= 1.0:  # the end once, however often it is polled
-            if shown["end"]:
+            if self.ended:
                 return
-            shown["end"] = True
-        elif feedback.time_from_start - shown["at"] < every:
+            self.ended = True
+        elif feedback.time_from_start - self.at < self.every:
             return
-        shown["at"] = feedback.time_from_start
-        error = feedback.rcm_error
-        rcm = "" if math.isnan(error) else f", RCM error {error * 1e3:.3f} mm"  # NaN: no port
-        print(
-            f"  {feedback.time_from_start:6.1f} s ({feedback.progress:4.0%}){rcm}",
-            file=out,
-            flush=True,
-        )
+        self.at = feedback.time_from_start
+        self._line(feedback.time_from_start, feedback.progress, feedback.rcm_error)
 
-    return show
+    def finish(self, executed: bool, duration: float) -> None:
+        if executed and not self.ended:
+            self.ended = True
+            self._line(duration, 1.0, math.nan)
+
+    def _line(self, time_from_start: float, progress: float, error: float) -> None:
+        rcm = "" if math.isnan(error) else f", RCM error {error * 1e3:.3f} mm"  # NaN: no port
+        print(f"  {time_from_start:6.1f} s ({progress:4.0%}){rcm}", file=self.out, flush=True)
 
 
 def _executed(command: str, client, response):
@@ -156,9 +164,9 @@ def _executed(command: str, client, response):
     print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
     SIGNALS.deferring = True
     try:
-        outcome = client.execute(
-            response.trajectory, stop=SIGNALS.requested, on_feedback=progress_lines()
-        )
+        progress = ProgressLines()
+        outcome = client.execute(response.trajectory, stop=SIGNALS.requested, on_feedback=progress)
+        progress.finish(outcome.succeeded, duration_of(response.trajectory))
     finally:
         SIGNALS.deferring = False
     if SIGNALS.requested.is_set():
