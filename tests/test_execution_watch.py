@@ -50,7 +50,7 @@ def test_execution_progress_is_a_line_every_two_seconds_and_at_the_end():
     import io
     from types import SimpleNamespace
 
-    from rcm_planner.cli_service import ProgressLines
+    from rcm_planner.progress import ProgressLines
 
     out = io.StringIO()
     show = ProgressLines(every=2.0, out=out)

@@ -61,8 +61,9 @@ def lbr(tmp_path_factory, standin_env):
     processes.stop_all()
 
 
-def settle(lbr, states: int = 50) -> JointState:
-    """The latest joint state, after `states` more (half a second)."""
+def settle(lbr, states: int = 150) -> JointState:
+    """The latest joint state, after `states` more: more than the subscription's queue of 100
+    that filled while nobody spun (1.5 s)."""
     wanted = len(lbr.states) + states
     spin_until(lbr.client._executor, lambda: len(lbr.states) >= wanted, 10, "joint states")
     return lbr.states[-1]
@@ -79,6 +80,24 @@ def test_the_planner_executes_through_follow_joint_trajectory_with_the_lbr_names
     assert np.abs(np.array(state.position) - last).max() < 0.01
     log = lbr.processes.log(next(p for p, _ in lbr.processes.running))
     assert f"actions: /iiwa/execute_trajectory, {ACTION}" in log
+
+
+def test_rcm_plan_executes_through_the_planners_controller(lbr, standin_env):
+    """The CLI executes itself (Ctrl-C cancels and waits): through the controller the planner's
+    parameters name, its start checked against the joint states they name."""
+    goal = [f"{q:.6f}" for q in PATIENT.start]
+    run = subprocess.run(
+        [shutil.which("rcm"), "plan", "--goal", *goal, "--execute"],
+        env=standin_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert f"executing through {ACTION}" in run.stderr
+    assert "; executed" in run.stdout and "(100%)" in run.stderr
+    state = settle(lbr)
+    assert np.abs(np.array(state.position) - PATIENT.start).max() < 0.01
 
 
 def test_a_supervisors_stop_comes_back_path_tolerance_violated(lbr):

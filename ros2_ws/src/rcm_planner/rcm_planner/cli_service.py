@@ -12,6 +12,7 @@ import numpy as np
 
 from .core import PLANNER_NAMES, ErrorCode
 from .execution import duration_of
+from .progress import ProgressLines
 
 
 class AngleError(ValueError):
@@ -121,39 +122,6 @@ def _with_client(
         return SIGNALS.exit_code()
 
 
-PROGRESS_EVERY = 2.0  # s of trajectory time between two progress lines
-
-
-class ProgressLines:
-    """An on_feedback for RcmPlannerClient.execute: a line every `every` s of the trajectory
-    (time, share done, the RCM error where the feedback has one), so that a long execution is
-    not silent; one line each, also in a pipe. finish() adds the end's line when no feedback
-    reached it (the last one of a short motion may come before its end)."""
-
-    def __init__(self, every: float = PROGRESS_EVERY, out=sys.stderr):
-        self.every, self.out = every, out
-        self.at, self.ended = -every, False
-
-    def __call__(self, feedback) -> None:
-        if feedback.progress >= 1.0:  # the end once, however often it is polled
-            if self.ended:
-                return
-            self.ended = True
-        elif feedback.time_from_start - self.at < self.every:
-            return
-        self.at = feedback.time_from_start
-        self._line(feedback.time_from_start, feedback.progress, feedback.rcm_error)
-
-    def finish(self, executed: bool, duration: float) -> None:
-        if executed and not self.ended:
-            self.ended = True
-            self._line(duration, 1.0, math.nan)
-
-    def _line(self, time_from_start: float, progress: float, error: float) -> None:
-        rcm = "" if math.isnan(error) else f", RCM error {error * 1e3:.3f} mm"  # NaN: no port
-        print(f"  {time_from_start:6.1f} s ({progress:4.0%}){rcm}", file=self.out, flush=True)
-
-
 def _executed(command: str, client, response):
     """A plan the command executes itself (so that Ctrl-C cancels its goal and waits for the arm
     at rest): the response with the execution's outcome in its message."""
@@ -161,7 +129,17 @@ def _executed(command: str, client, response):
 
     if not response.success:
         return response
-    print("executing (Ctrl-C stops the arm)", file=sys.stderr, flush=True)
+    if not client.use_planners_controller():
+        print(
+            f"rcm {command}: the planner did not say which controller it uses: executing "
+            f"through {client.controller.action}",
+            file=sys.stderr,
+        )
+    print(
+        f"executing through {client.controller.action} (Ctrl-C stops the arm)",
+        file=sys.stderr,
+        flush=True,
+    )
     SIGNALS.deferring = True
     try:
         progress = ProgressLines()

@@ -39,8 +39,9 @@ from rcm_msgs.srv import PlanInsertion, PlanPath, PortMap
 from rcm_node_tools import spin_until_done
 from rcm_node_tools.qos import SERVICES
 
+from .controller import Controller, planner_controller
 from .conversions import constraint_to_msg, positions_by_name
-from .core import JOINT_NAMES, ErrorCode, RcmConstraint
+from .core import ErrorCode, RcmConstraint
 from .execution import (
     Execution,
     ExecutionCode,
@@ -86,8 +87,15 @@ class Response:
 class RcmPlannerClient:
     """Owns a small node; every call blocks until the planner answers or the timeout passes."""
 
-    def __init__(self, node_name: str = "rcm_planner_client", node: Node | None = None):
-        """Pass `node` to use your own (this client then spins it; do not spin it elsewhere)."""
+    def __init__(
+        self,
+        node_name: str = "rcm_planner_client",
+        node: Node | None = None,
+        controller: Controller | None = None,
+    ):
+        """Pass `node` to use your own (this client then spins it; do not spin it elsewhere).
+        controller: where execute() sends trajectories and the arm's state comes from (default:
+        our simulator's; use_planners_controller() takes the running planner's)."""
         self._own_node = node is None
         self.node = node or rclpy.create_node(node_name)
         # rcm_node_tools.qos.SERVICES says why 100 deep.
@@ -100,15 +108,35 @@ class RcmPlannerClient:
         )
         self._executor = SingleThreadedExecutor(context=self.node.context)
         self._executor.add_node(self.node)
-        self._trajectories = TrajectoryExecutor(self.node, self.spin_until)
         self._execution: Execution | None = None
-        self._arm: np.ndarray | None = None  # rad, JOINT_NAMES order: the latest /joint_states
+        self._arm: np.ndarray | None = None  # rad, joints 1..7: the latest joint state
+        self._trajectories = self._states = None
+        self.use_controller(controller or Controller())
+
+    def use_controller(self, controller: Controller) -> None:
+        """Execute through `controller` from now on (not while an execution runs)."""
+        if self._execution is not None:
+            raise RuntimeError("an execution is running: wait for it or stop it first")
+        interface = controller.execution_interface()  # ValueError: control_msgs missing
+        if self._trajectories is not None:
+            self._trajectories.destroy()
+            self.node.destroy_subscription(self._states)
+        self.controller = controller
+        self._trajectories = TrajectoryExecutor(self.node, self.spin_until, interface=interface)
         self._states = self.node.create_subscription(
-            JointState, "/joint_states", self._on_joint_state, 10
+            JointState, controller.joint_states_topic, self._on_joint_state, 10
         )
 
+    def use_planners_controller(self, timeout: float = 5.0) -> bool:
+        """Take the running planner_node's controller (its parameters); False when it did not
+        answer (the controller stays)."""
+        controller = planner_controller(self.node, self.spin_until, timeout=timeout)
+        if controller is not None:
+            self.use_controller(controller)
+        return controller is not None
+
     def _on_joint_state(self, msg: JointState) -> None:
-        q = positions_by_name(msg.name, msg.position, JOINT_NAMES)
+        q = positions_by_name(msg.name, msg.position, self.controller.joint_names)
         if q is not None:
             self._arm = q
 
@@ -245,14 +273,15 @@ class RcmPlannerClient:
         first = trajectory.points[0] if trajectory.points else None
         if first is None or first.time_from_start.sec or first.time_from_start.nanosec:
             return None
-        start = positions_by_name(trajectory.joint_names, first.positions, JOINT_NAMES)
+        names = self.controller.joint_names
+        start = positions_by_name(trajectory.joint_names, first.positions, names)
         if start is None:
             return None
         arm = self.arm_positions()
         if arm is None:
             why = f"no /joint_states within {JOINT_STATE_WAIT:g} s to check its start against"
             return ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}")
-        why = start_mismatch(start, arm, tolerance, JOINT_NAMES)
+        why = start_mismatch(start, arm, tolerance, names)
         return (
             ExecutionOutcome(ExecutionCode.INVALID_START, f"not executed: {why}") if why else None
         )

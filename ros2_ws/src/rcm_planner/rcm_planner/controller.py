@@ -10,20 +10,25 @@ install; not on PyPI)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration
 from trajectory_msgs.msg import JointTrajectory
 
+from .core import JOINT_NAMES
 from .execution import ACTION, ExecuteTrajectoryInterface, ExecutionCode, ExecutionOutcome
 
 
 @dataclass(frozen=True)
 class Progress:
-    """What the planner's watch reads of a JTC's feedback."""
+    """What the planner's watch and the progress lines read of a JTC's feedback (it has no RCM
+    error: the planner's own joint states give it)."""
 
     time_from_start: float  # s into the trajectory (the desired point's)
+    progress: float  # share of the trajectory's duration
+    rcm_error: float = math.nan
 
 
 def _seconds(duration) -> float:
@@ -68,8 +73,9 @@ class FollowJointTrajectoryInterface:
         )
 
     @staticmethod
-    def feedback(message) -> Progress:
-        return Progress(_seconds(message.desired.time_from_start))
+    def feedback(message, duration: float) -> Progress:
+        at = _seconds(message.desired.time_from_start)
+        return Progress(at, min(1.0, at / duration) if duration > 0 else 1.0)
 
     def outcome(self, response) -> ExecutionOutcome:
         """By the goal's status first (a canceled goal's error_code may say SUCCESSFUL), then its
@@ -85,20 +91,67 @@ class FollowJointTrajectoryInterface:
         return ExecutionOutcome(code, f"{self.name}: {detail}")
 
 
-def controller_interface(settings):
-    """The interface planner_node's settings name, or ValueError saying what is missing."""
-    if settings.controller_interface == "execute_trajectory":
-        return ExecuteTrajectoryInterface(settings.controller_action or ACTION)
+@dataclass(frozen=True)
+class Controller:
+    """Where executions go and where the arm's state comes from: planner_node's controller
+    parameters (config/planner_node.yaml); the defaults are our simulator's."""
+
+    interface: str = "execute_trajectory"
+    action: str = ACTION
+    joint_names: tuple = tuple(JOINT_NAMES)
+    joint_states_topic: str = "/joint_states"
+    path_tolerance: float = 0.05  # rad
+    goal_time_tolerance: float = 1.0  # s
+    start_tolerance: float = 0.01  # rad
+
+    @classmethod
+    def of_settings(cls, settings) -> Controller:
+        """From PlannerSettings (or anything with its field names)."""
+        return cls(**{field: getattr(settings, name) for field, name in SETTING_NAMES.items()})
+
+    def execution_interface(self):
+        """The execution.TrajectoryExecutor interface, or ValueError saying what is missing."""
+        if self.interface == "execute_trajectory":
+            return ExecuteTrajectoryInterface(self.action)
+        try:
+            return FollowJointTrajectoryInterface(
+                self.action, self.path_tolerance, self.start_tolerance, self.goal_time_tolerance
+            )
+        except ImportError:
+            raise ValueError(
+                "controller_interface follow_joint_trajectory needs control_msgs "
+                "(control_msgs/action/FollowJointTrajectory), which is not installed: source a "
+                "ROS 2 install that has it (ros-jazzy-control-msgs)"
+            ) from None
+
+
+# Controller field: planner_node's parameter
+SETTING_NAMES = {
+    "interface": "controller_interface",
+    "action": "controller_action",
+    "joint_names": "joint_names",
+    "joint_states_topic": "joint_states_topic",
+    "path_tolerance": "controller_path_tolerance",
+    "goal_time_tolerance": "controller_goal_time_tolerance",
+    "start_tolerance": "start_tolerance",
+}
+
+
+def planner_controller(node, spin_until, planner: str = "/planner_node", timeout: float = 5.0):
+    """The Controller of the running planner_node `planner`, read from its parameters;
+    None when it does not answer within `timeout` s. spin_until(future, timeout) -> bool."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = node.create_client(GetParameters, f"{planner}/get_parameters")
     try:
-        return FollowJointTrajectoryInterface(
-            settings.controller_action,
-            settings.controller_path_tolerance,
-            settings.start_tolerance,
-            settings.controller_goal_time_tolerance,
-        )
-    except ImportError:
-        raise ValueError(
-            "controller_interface follow_joint_trajectory needs control_msgs "
-            "(control_msgs/action/FollowJointTrajectory), which is not installed: source a ROS 2 "
-            "install that has it (ros-jazzy-control-msgs)"
-        ) from None
+        if not client.wait_for_service(timeout_sec=timeout):
+            return None
+        future = client.call_async(GetParameters.Request(names=list(SETTING_NAMES.values())))
+        if not spin_until(future, timeout):
+            return None
+        values = [parameter_value_to_python(v) for v in future.result().values]
+    finally:
+        node.destroy_client(client)
+    known = dict(zip(SETTING_NAMES, values))
+    return Controller(**{**known, "joint_names": tuple(known["joint_names"])})

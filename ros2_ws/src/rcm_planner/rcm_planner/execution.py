@@ -94,8 +94,9 @@ class ExecuteTrajectoryInterface:
         return goal
 
     @staticmethod
-    def feedback(message):
-        """What the watch reads (time_from_start [s]): the feedback itself."""
+    def feedback(message, duration: float):
+        """What the watch and the progress lines read (time_from_start [s], progress,
+        rcm_error [m]): the feedback itself."""
         return message
 
     @staticmethod
@@ -123,7 +124,7 @@ class Execution:
     feedback: object = None
 
     def on_feedback(self, message) -> None:
-        self.feedback = self.interface.feedback(message.feedback)
+        self.feedback = self.interface.feedback(message.feedback, self.duration)
 
 
 class TrajectoryExecutor:

@@ -53,7 +53,7 @@ from rcm_node_tools import (
 )
 from rcm_node_tools.qos import LATCHED, SERVICES
 
-from .controller import controller_interface
+from .controller import Controller
 from .conversions import (
     constraint_from_msg,
     metrics_to_msg,
@@ -104,7 +104,9 @@ class PlannerNode(Node):
         self._plan_info = PlanInfoPublisher(self, LATCHED, self.planner)
         self.joint_names = self.planner.settings.joint_names  # the controller's, model order
         self._executor = TrajectoryExecutor(
-            self, poll_future, interface=controller_interface(self.planner.settings)
+            self,
+            poll_future,
+            interface=Controller.of_settings(self.planner.settings).execution_interface(),
         )
         self.state_listener = self._joint_state_listener(state_listener_args)
         refuse_if_served(self, "/rcm_planner/plan", "planner", joined)
