@@ -106,6 +106,11 @@ class ExecuteTrajectoryMessages:
         return point
 
     @staticmethod
+    def tolerances(goal) -> tuple[None, float]:
+        """The goal's own tolerances: none (the supervisor's apply)."""
+        return None, 0.0
+
+    @staticmethod
     def feedback(goal_id: int, snapshot: Snapshot, point: np.ndarray | None):
         duration = snapshot.goal_duration
         return ExecuteTrajectory.Feedback(
@@ -155,12 +160,13 @@ class ExecutionServer:
         try:
             trajectory = node.validate_trajectory(request.trajectory)
             point, port = messages.rcm_point(request), messages.port(request)
+            tolerances = messages.tolerances(request)
         except GoalError as error:
             node.reject(goal_id, f"{messages.name} goal", error)
             goal_handle.abort()
             return messages.result("invalid", str(error), goal_id, node.latest())
         self._outcomes.watch(goal_id)
-        node.submit(goal_id, trajectory, request.trajectory, port)
+        node.submit(goal_id, trajectory, request.trajectory, port, tolerances)
         end = self._follow(goal_handle, goal_id, point)
         if end is None:
             goal_handle.abort()
@@ -189,6 +195,27 @@ class ExecutionServer:
             snapshot = node.latest()
             if snapshot.goal_id == goal_id:
                 goal_handle.publish_feedback(self._messages.feedback(goal_id, snapshot, point))
+
+
+def seconds(duration) -> float:
+    return duration.sec + 1e-9 * duration.nanosec
+
+
+def joint_tolerances(tolerances, joint_names: list[str]) -> np.ndarray | None:
+    """control_msgs JointTolerance entries as position tolerances per joint 1..7 [rad; 0: none
+    given], or GoalError naming an unknown joint or a bad value."""
+    if not tolerances:
+        return None
+    found = np.zeros(len(joint_names))
+    for tolerance in tolerances:
+        if tolerance.name not in joint_names:
+            raise GoalError(
+                f"path_tolerance: unknown joint {tolerance.name!r} (joints: {joint_names})"
+            )
+        if not math.isfinite(tolerance.position):
+            raise GoalError(f"path_tolerance of {tolerance.name}: not finite")
+        found[joint_names.index(tolerance.name)] = max(0.0, tolerance.position)
+    return found
 
 
 def duration_msg(seconds: float):
@@ -225,6 +252,14 @@ def follow_joint_trajectory_messages(name: str, joint_names: list[str]):
         @staticmethod
         def port(goal):
             return None  # the planner's latched constraint
+
+        @staticmethod
+        def tolerances(goal) -> tuple[np.ndarray | None, float]:
+            """path_tolerance's positions per joint (0 or -1: the simulator's own: it is never
+            loosened) and goal_time_tolerance [s], as JTC takes them from a goal."""
+            return joint_tolerances(goal.path_tolerance, joint_names), seconds(
+                goal.goal_time_tolerance
+            )
 
         @staticmethod
         def feedback(goal_id: int, snapshot: Snapshot, point):

@@ -48,6 +48,10 @@ class Goal:
     target: Trajectory | np.ndarray  # a trajectory, or the positions of a position command
     start: float | None  # sim time [s] to start at; None = when the physics takes it up
     port: Port | None = None  # the RCM its watchdog keeps; None: no constraint known
+    # The goal's own tolerances (FollowJointTrajectory's): rad per joint (0: none given) and s
+    # (0: none). They only tighten the supervisor's (goal_tolerances).
+    path_tolerance: np.ndarray | None = None
+    goal_time_tolerance: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,7 @@ class Physics:
         # The current goal's port and the first configuration of its reference that leaves it.
         self._port: Port | None = None
         self._violation: Violation | None = None
+        self._tolerances = goal_tolerances(Goal(0, q0, None), supervisor.limits)
         self._lock = threading.Lock()  # goals, cancellations and stops not yet taken up
         self._pending: list[Goal] = []
         self._cancel: dict[int, float] = {}  # goal id -> deceleration [rad/s^2]
@@ -245,6 +250,7 @@ class Physics:
             self._on_status(self._goal_id, GoalState.PREEMPTED, f"replaced by goal {goal.id}", now)
         self._reference, self._reference_start, self._goal_id = reference, start, goal.id
         self._port, self._violation = goal.port, violation
+        self._tolerances = goal_tolerances(goal, self.supervisor.limits)
         self._on_status(goal.id, GoalState.EXECUTING, what, start)
 
     def _describe(self, goal: Goal, reference: Reference, start: float) -> str:
@@ -303,11 +309,13 @@ class Physics:
                 )
                 return
         off = np.abs(snapshot.positions - snapshot.commanded)
-        j, tolerance = int(np.argmax(off)), self.supervisor.limits.path_tolerance
-        if tolerance > 0.0 and off[j] > tolerance:
+        tolerance = self._tolerances[0]
+        beyond = np.flatnonzero((tolerance > 0.0) & (off > tolerance))
+        if beyond.size:
+            j = int(beyond[np.argmax(off[beyond])])
             self._abort(
                 f"path tolerance: {JOINT_NAMES[j]} {off[j]:.4f} rad from the reference "
-                f"(path_tolerance {tolerance:g} rad)"
+                f"(path_tolerance {tolerance[j]:g} rad)"
             )
 
     def _check_goal(self) -> None:
@@ -315,7 +323,7 @@ class Physics:
         if self._goal_id is None or since < self._reference.duration:
             return
         error = np.abs(self.data.qpos[self._qpos] - self._reference.final).max()
-        late = since - self._reference.duration > self.supervisor.limits.goal_time_tolerance
+        late = since - self._reference.duration > self._tolerances[1]
         if error > GOAL_TOLERANCE and not late:
             return
         self._on_status(self._goal_id, *self._ending(error), self.data.time)
@@ -326,7 +334,7 @@ class Physics:
         if error > GOAL_TOLERANCE:
             return GoalState.ABORTED, (
                 f"goal time tolerance: {error:.1e} rad from the last point "
-                f"{self.supervisor.limits.goal_time_tolerance:g} s after the end"
+                f"{self._tolerances[1]:g} s after the end"
             )
         if not isinstance(reference, Stopping):
             return GoalState.SUCCEEDED, f"reached the last point, max joint error {error:.1e} rad"
@@ -343,3 +351,17 @@ class Physics:
             return ""
         base, tip = self.supervisor.watch.tool(self.data.qpos[self._qpos])
         return f", measured RCM error {mm(segment_distance(self._port.point, base, tip))}"
+
+
+def goal_tolerances(goal: Goal, limits) -> tuple[np.ndarray, float]:
+    """The path tolerance per joint [rad; 0: off] and the goal time tolerance [s] a goal runs
+    under: the supervisor's, tightened by the goal's own where it gives one (never loosened)."""
+    path = np.full(len(JOINT_NAMES), limits.path_tolerance)
+    if goal.path_tolerance is not None:
+        given = np.asarray(goal.path_tolerance, dtype=float) > 0.0
+        own = np.where(given, goal.path_tolerance, np.inf)
+        path = np.where(given & ((path <= 0.0) | (own < path)), own, path)
+    late = limits.goal_time_tolerance
+    if goal.goal_time_tolerance > 0.0:
+        late = min(late, goal.goal_time_tolerance)
+    return path, late

@@ -25,7 +25,8 @@ Actions (iiwa_sim.execution)
       (progress, measured positions, live RCM error for a given port) and a result code; cancel
       stops the arm smoothly along the trajectory. /iiwa/follow_joint_trajectory
       (follow_joint_trajectory_action; control_msgs/action/FollowJointTrajectory) too where
-      control_msgs is installed: a supervisor's stop ends it PATH_TOLERANCE_VIOLATED, as JTC.
+      control_msgs is installed: a supervisor's stop ends it PATH_TOLERANCE_VIOLATED, as JTC;
+      a goal's path_tolerance and goal_time_tolerance apply where tighter than the parameters.
 
 Subscribes
   /iiwa/joint_trajectory (trajectory_msgs/JointTrajectory), as ros2_control's
@@ -233,14 +234,22 @@ class SimNode(Node):
         )
 
     def submit(
-        self, goal_id: int, trajectory: Trajectory, msg: JointTrajectory, port: Port | None = None
+        self,
+        goal_id: int,
+        trajectory: Trajectory,
+        msg: JointTrajectory,
+        port: Port | None = None,
+        tolerances: tuple = (None, 0.0),
     ) -> None:
         """Hand a validated trajectory goal to the physics (port: the goal's own constraint, else
-        the planner's latched one)."""
+        the planner's latched one; tolerances: the goal's path tolerance per joint and goal time
+        tolerance, which only tighten the supervisor's)."""
         with self._ids_lock:
             self._submitted[goal_id] = msg
         start = self.start_time(msg.header.stamp)
-        self.physics.submit(Goal(goal_id, trajectory, start, port or self._latched_port))
+        self.physics.submit(
+            Goal(goal_id, trajectory, start, port or self._latched_port, *tolerances)
+        )
 
     def reject(self, goal_id: int, what: str, error: GoalError) -> None:
         self.get_logger().warning(f"rejected {what} (goal {goal_id}): {error}")
