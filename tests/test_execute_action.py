@@ -163,6 +163,10 @@ def test_two_clients_executing_at_once_each_get_their_own_outcome(world):
     second_goal[6] += 0.3  # the needle turned about its own axis: on the RCM manifold
     world.client.plan(goal=STRICT.start, planner="rrt_connect", seed=1, execute=True)
     clients = [world.node.create_client(PlanPath, "/rcm_planner/plan") for _ in range(2)]
+    # Both discovered before the first goal: under load, finding the service took longer than
+    # the first motion's 1.4 s, which then ended before the second request came.
+    for client in clients:
+        world.spin_until(client.service_is_ready, 30, "the plan service")
     requests = [
         PlanPath.Request(planner="rrt_connect", goal=goal.tolist(), seed=2, execute=True)
         for goal in (STRICT.goal, second_goal)
