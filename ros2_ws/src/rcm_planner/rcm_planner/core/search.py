@@ -23,6 +23,7 @@ from enum import Enum
 
 import numpy as np
 
+from .metrics import path_length
 from .settings import PLANNER_NAMES
 from .space import ConstrainedSpace
 from .tree import Tree
@@ -349,7 +350,7 @@ class RRTConnect(Planner):
 
     def _solved(self, path: np.ndarray, iteration: int, nodes: int) -> SearchResult:
         """The trees joined at `iteration`: the first solution is the only one."""
-        length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+        length = path_length(path)
         return SearchResult(
             path, iteration, nodes, 0.0, SearchStatus.SOLVED, self._elapsed(), iteration, length
         )
