@@ -107,7 +107,8 @@ class Controller:
     @classmethod
     def of_settings(cls, settings) -> Controller:
         """From PlannerSettings (or anything with its field names)."""
-        return cls(**{field: getattr(settings, name) for field, name in SETTING_NAMES.items()})
+        values = {field: getattr(settings, name) for field, name in SETTING_NAMES.items()}
+        return cls(**{**values, "joint_names": tuple(values["joint_names"])})
 
     def execution_interface(self):
         """The execution.TrajectoryExecutor interface, or ValueError saying what is missing."""
