@@ -155,5 +155,6 @@ def test_the_markers_and_the_live_view_show_the_mesh():
 def test_the_mesh_benchmark_names_its_queries():
     mesh = trimesh.load_mesh(FILE)
     timed = rcm_kernel.time_mesh(mesh.vertices, mesh.faces.astype(float), 200)
-    assert set(timed) == {"exact", "bounded", "signed_distance", "first_crossing"}
+    names = {"exact", "bounded", "signed_distance", "signed_distance_bound", "first_crossing"}
+    assert set(timed) == names
     assert all(v > 0.0 for v in timed.values())  # ns per call; the figures are not asserted

@@ -83,6 +83,29 @@ def test_a_moved_patient_carries_the_port(planner):
     assert np.allclose(carried.default_constraint.point, expected)
 
 
+def test_a_mesh_patient_moved_at_run_time_carries_its_port_and_plans():
+    mesh_planner = RcmPlanner(problem=load_problem("seed_patient_mesh"))
+    torso = next(o.shape for o in mesh_planner.scene.obstacles if o.is_patient)
+    offset = np.array([0.0, 0.003, -0.002])  # the start and goal stay within the tolerance
+    moved = mesh_planner.with_scene(
+        mesh_planner.scene.applied(
+            [
+                SceneChange(
+                    Operation.MOVE,
+                    "torso",
+                    position=torso.position + offset,
+                    rotation=torso.rotation,
+                )
+            ]
+        )
+    )
+    port = mesh_planner.default_constraint.point + offset
+    assert np.allclose(moved.default_constraint.point, port)
+    problem = mesh_planner.problem
+    result = moved.plan(PlanRequest(start=problem.start, goal=problem.goal, seed=1))
+    assert result.success, result.message
+
+
 def test_a_planner_keeps_the_scene_it_was_made_in(planner):
     blocked = planner.with_scene(
         planner.scene.applied([SceneChange(Operation.ADD, "bump", shape=_bump())])

@@ -1,5 +1,6 @@
-// rcm_kernel.time_distances: what each distance routine and lower bound costs, on random capsules
-// around one shape of each kind (the figures behind the choices; the README says how to run it).
+// rcm_kernel.time_distances / time_mesh: what each distance routine and lower bound costs, on
+// random capsules around one shape of each kind (the figures behind the choices; the README says
+// how to run it); mesh_queries: a mesh's queries one by one, for the tests.
 #include <nanobind/stl/string.h>
 
 #include <chrono>
@@ -7,6 +8,7 @@
 
 #include "arrays.hpp"
 #include "distances.hpp"
+#include "mesh_arrays.hpp"
 #include "random.hpp"
 
 namespace rcm::py {
@@ -56,19 +58,21 @@ nb::dict time_distances(int count) {
   return out;
 }
 
-// What a mesh's queries cost on random segments and points within 0.3 m of its centre: ns per
-// exact capsule distance, per bounded one (stopped at 1 cm), per signed distance, per crossing.
-nb::dict time_mesh(const Array& vertices, const Array& triangles, int count) {
-  const size_t n = rows_of(vertices, 3, "vertices"), m = rows_of(triangles, 3, "triangles");
-  std::vector<Vec3> points(n);
+// A mesh shape about the mean of its vertices.
+Shape mesh_shape(const Array& vertices, const Array& triangles) {
+  const std::shared_ptr<const Mesh> mesh = make_mesh(vertices, triangles);
+  const size_t n = rows_of(vertices, 3, "vertices");
   Vec3 centre = Vec3::Zero();
-  for (size_t i = 0; i < n; ++i)
-    centre += (points[i] = Eigen::Map<const Vec3>(vertices.data() + 3 * i)) / static_cast<double>(n);
-  std::vector<std::array<int, 3>> faces(m);
-  for (size_t i = 0; i < m; ++i)
-    for (int k = 0; k < 3; ++k) faces[i][k] = static_cast<int>(triangles.data()[3 * i + k]);
-  const Shape shape = Shape::of_mesh({Mat3::Identity(), centre},
-                                     std::make_shared<const Mesh>(std::move(points), std::move(faces)));
+  for (size_t i = 0; i < n; ++i) centre += Eigen::Map<const Vec3>(vertices.data() + 3 * i) / static_cast<double>(n);
+  return Shape::of_mesh({Mat3::Identity(), centre}, mesh);
+}
+
+// What a mesh's queries cost on random segments and points within 0.3 m of its centre: ns per
+// exact capsule distance, per bounded one (needing 1 cm), per signed distance (exact, and its grid
+// bound), per crossing.
+nb::dict time_mesh(const Array& vertices, const Array& triangles, int count) {
+  const Shape shape = mesh_shape(vertices, triangles);
+  const Vec3 centre = shape.pose.translation;
   Random random(2);
   std::vector<PlacedCapsule> capsules;
   for (int i = 0; i < count; ++i) {
@@ -77,17 +81,48 @@ nb::dict time_mesh(const Array& vertices, const Array& triangles, int count) {
     capsules.push_back(c);
   }
   nb::dict out;
-  double exact, bounded, signed_ns, crossing;
+  double exact, bounded, signed_ns, signed_bound_ns, crossing;
   {
     nb::gil_scoped_release release;
     exact = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return capsule_shape(c, shape); });
-    bounded = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return capsule_shape_bound(c, shape, 0.01); });
+    bounded = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return capsule_shape_bound(c, shape, 0.01, 0.01); });
     signed_ns = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return shape.mesh->signed_distance(c.centre); });
+    signed_bound_ns = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return shape.mesh->signed_distance_bound(c.centre); });
     bool leaving = false;
     crossing = nanoseconds_per_call(capsules, [&](const PlacedCapsule& c) { return shape.mesh->first_crossing(c.a(), c.b(), leaving); });
   }
   out["exact"] = exact, out["bounded"] = bounded, out["signed_distance"] = signed_ns;
-  out["first_crossing"] = crossing;
+  out["signed_distance_bound"] = signed_bound_ns, out["first_crossing"] = crossing;
+  return out;
+}
+
+// Each of a mesh's queries and bounds at the given points (n, 3) and segments (m, 6): what the
+// tests compare the fast bounds with the exact queries (and those with the reference) by.
+nb::dict mesh_queries(const Array& vertices, const Array& triangles, const Array& points,
+                      const Array& segments) {
+  const Shape shape = mesh_shape(vertices, triangles);
+  const Mesh& mesh = *shape.mesh;
+  const size_t n = rows_of(points, 3, "points"), m = rows_of(segments, 6, "segments");
+  std::vector<double> exact(n), bound(n), distance(m), grid(m), box(m), crossing(m);
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3 x = Eigen::Map<const Vec3>(points.data() + 3 * i);
+    exact[i] = mesh.signed_distance(x);
+    bound[i] = mesh.signed_distance_bound(x);
+  }
+  for (size_t i = 0; i < m; ++i) {
+    const Vec3 a = Eigen::Map<const Vec3>(segments.data() + 6 * i);
+    const Vec3 b = Eigen::Map<const Vec3>(segments.data() + 6 * i + 3);
+    distance[i] = mesh.segment_distance(a, b);
+    grid[i] = mesh.grid_bound(a, b);
+    box[i] = mesh.box_bound(a, b);
+    bool leaving = false;
+    crossing[i] = mesh.first_crossing(a, b, leaving);
+  }
+  nb::dict out;
+  out["signed_distance"] = to_numpy(exact, {n}), out["signed_distance_bound"] = to_numpy(bound, {n});
+  out["segment_distance"] = to_numpy(distance, {m}), out["grid_bound"] = to_numpy(grid, {m});
+  out["box_bound"] = to_numpy(box, {m}), out["first_crossing"] = to_numpy(crossing, {m});
+  out["grid_step"] = mesh.grid_step();
   return out;
 }
 
@@ -95,8 +130,13 @@ nb::dict time_mesh(const Array& vertices, const Array& triangles, int count) {
 
 void bind_benchmarks(nb::module_& m) {
   m.def("time_mesh", &time_mesh, "vertices"_a, "triangles"_a, "count"_a = 10000,
-        "ns per mesh query (exact and bounded capsule distance, signed distance, first crossing) "
+        "ns per mesh query (exact and bounded capsule distance, signed distance and its bound, "
+        "first crossing) "
         "on random capsules near the mesh's centre.");
+  m.def("mesh_queries", &mesh_queries, "vertices"_a, "triangles"_a, "points"_a, "segments"_a,
+        "{query: values} of a mesh at points (n, 3) (signed_distance and its grid bound) and "
+        "segments (m, 6) (segment_distance, grid_bound, box_bound, first_crossing), and its "
+        "grid_step.");
   m.def("time_distances", &time_distances, "count"_a = 100000,
         "{other shape: (ns per exact capsule distance, ns per lower bound)} on random capsules.");
 }

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "arrays.hpp"
+#include "mesh_arrays.hpp"
 #include "checker.hpp"
 #include "projection.hpp"
 
@@ -52,22 +53,6 @@ Model make_model(const Array& joint_rotations, const Array& joint_translations, 
   if (!(tool_length > 0.0)) throw std::invalid_argument("tool_length must be positive");
   model.tool_length = tool_length;
   return model;
-}
-
-// A mesh from (n, 3) base-frame vertices and (m, 3) vertex indices (as floats: exact below 2^53).
-std::shared_ptr<const Mesh> make_mesh(const Array& vertices, const Array& triangles) {
-  const size_t n = rows_of(vertices, 3, "mesh_vertices"), m = rows_of(triangles, 3, "mesh_triangles");
-  std::vector<Vec3> points(n);
-  for (size_t i = 0; i < n; ++i) points[i] = Eigen::Map<const Vec3>(vertices.data() + 3 * i);
-  std::vector<std::array<int, 3>> faces(m);
-  for (size_t i = 0; i < m; ++i)
-    for (int k = 0; k < 3; ++k) {
-      const double index = triangles.data()[3 * i + k];
-      if (index != std::floor(index) || index < 0 || index >= static_cast<double>(n))
-        throw std::invalid_argument("mesh_triangles must index the mesh's vertices");
-      faces[i][k] = static_cast<int>(index);
-    }
-  return std::make_shared<const Mesh>(std::move(points), std::move(faces));
 }
 
 std::vector<Shape> make_shapes(const std::vector<int>& kinds, const Array& rotations,

@@ -20,8 +20,8 @@ Body Body::of(const Shape& shape) {
           extents.cwiseInverse().asDiagonal() * shape.pose.rotation.transpose(), nullptr};
 }
 
-double Body::depth_value(const Vec3& x) const {
-  if (mesh) return 1.0 + mesh->signed_distance(x);
+double Body::depth_value(const Vec3& x, bool bounded) const {
+  if (mesh) return 1.0 + (bounded ? mesh->signed_distance_bound(x) : mesh->signed_distance(x));
   const Vec3 local = to_local * (x - centre);
   return is_box ? local.cwiseAbs().maxCoeff() : local.norm();
 }

@@ -15,7 +15,9 @@ struct Body {
   std::shared_ptr<const Mesh> mesh;  // a mesh body: gauge 1 + its signed distance [m]
 
   static Body of(const Shape& shape);
-  double depth_value(const Vec3& x) const;
+  // bounded: for a mesh, its gauge from signed_distance_bound (on the same side of 1 as the
+  // exact gauge, and no farther from it).
+  double depth_value(const Vec3& x, bool bounded = false) const;
   std::optional<Vec3> entry(const Vec3& base, const Vec3& tip) const;
 };
 

@@ -85,7 +85,8 @@ Checker::Tool Checker::tool_state(const Kinematics& kin) const {
   return t;
 }
 
-void Checker::evaluate_row(const Row& row, const Tool& t, double& value, double& margin) const {
+void Checker::evaluate_row(const Row& row, const Tool& t, double& value, double& margin,
+                           bool exact) const {
   const Constraint& c = constraint_;
   switch (row.kind) {
     case kRcm: value = t.rcm_distance; margin = c.tolerance - value; return;
@@ -97,7 +98,7 @@ void Checker::evaluate_row(const Row& row, const Tool& t, double& value, double&
     case kMaxTilt: value = std::acos(t.cos_inward); margin = c.max_tilt - value; return;
     case kSafetyTip: value = t.tip_distance; margin = c.safety_radius - value; return;
     case kSafetyBase: value = t.base_distance; margin = value - c.safety_radius; return;
-    case kTipInBody: value = patient_->depth_value(t.tip); margin = 1.0 - value; return;
+    case kTipInBody: value = patient_->depth_value(t.tip, !exact); margin = 1.0 - value; return;
     case kPortCrossing: {
       const std::optional<Vec3> entry = patient_->entry(t.base, t.tip);
       if (!entry) {  // the needle does not reach into the body: as far from valid as the tolerance
@@ -118,10 +119,15 @@ double Checker::pair_distance(const Pair& pair, const Kinematics& kin) const {
                              : capsule_shape(first, shapes_[pair.second]);
 }
 
-double Checker::pair_bound(const Pair& pair, const Kinematics& kin, double enough) const {
+bool Checker::bound_serves(const Pair& pair) const {
+  return !pair.self_collision && shapes_[pair.second].kind == ShapeKind::mesh;
+}
+
+double Checker::pair_bound(const Pair& pair, const Kinematics& kin, double needed,
+                           double enough) const {
   const PlacedCapsule& first = kin.capsules[pair.first];
   return pair.self_collision ? capsule_capsule_bound(first, kin.capsules[pair.second])
-                             : capsule_shape_bound(first, shapes_[pair.second], enough);
+                             : capsule_shape_bound(first, shapes_[pair.second], needed, enough);
 }
 
 void Checker::measure(const VecQ& q, double* values, double* margins) const {
@@ -130,7 +136,7 @@ void Checker::measure(const VecQ& q, double* values, double* margins) const {
   size_t k = 0;
   if (!rows_.empty()) {
     const Tool tool = tool_state(kin);
-    for (const Row& row : rows_) evaluate_row(row, tool, values[k], margins[k]), ++k;
+    for (const Row& row : rows_) evaluate_row(row, tool, values[k], margins[k], true), ++k;
   }
   for (const Pair& pair : pairs_) values[k] = margins[k] = pair_distance(pair, kin), ++k;
 }
@@ -147,7 +153,8 @@ bool Checker::margins_ok(const VecQ& q) const {
     }
   }
   for (const Pair& pair : pairs_)
-    if (pair_bound(pair, kin) < 0.0 && pair_distance(pair, kin) < 0.0) return false;
+    if (pair_bound(pair, kin) < 0.0 && (bound_serves(pair) || pair_distance(pair, kin) < 0.0))
+      return false;
   return true;
 }
 
@@ -176,11 +183,11 @@ double Checker::certified_radius(const VecQ& q, double s, const std::vector<doub
     // A pair no closer than best * rate has margin / rate >= best: it cannot lower the minimum.
     const double clearance = best * rate;
     if (memory.lower[p] - rate * std::abs(s - memory.at[p]) >= clearance) continue;
-    // A bound enough for the rest of the edge (a mesh's search stops there): the pair then needs
-    // no new search on this edge while the others keep the radius.
-    double distance = pair_bound(pairs_[p], kin, clearance + rate * (1.0 - s));
+    // A mesh's grid bound when it clears; otherwise its tree is searched on to what the rest of
+    // the edge needs, so that it needs no new search on this edge while the others keep the radius.
+    double distance = pair_bound(pairs_[p], kin, clearance, clearance + rate * (1.0 - s));
     if (distance < clearance) {
-      distance = pair_distance(pairs_[p], kin);
+      if (!bound_serves(pairs_[p])) distance = pair_distance(pairs_[p], kin);
       if (distance < 0.0) return -1.0;
       best = std::min(best, distance / rate);
     }

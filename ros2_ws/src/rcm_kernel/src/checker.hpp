@@ -77,10 +77,18 @@ class Checker {
  private:
   struct Tool;
   Tool tool_state(const Kinematics& kin) const;
-  void evaluate_row(const Row& row, const Tool& tool, double& value, double& margin) const;
+  // exact: the values themselves (measure); otherwise margins may be lower bounds of them (a
+  // mesh body's depth from its grid), which is all verdicts and certified radii need.
+  void evaluate_row(const Row& row, const Tool& tool, double& value, double& margin,
+                    bool exact = false) const;
   double pair_distance(const Pair& pair, const Kinematics& kin) const;
-  // A cheap lower bound (a mesh's: searched until it is known to reach `enough`).
-  double pair_bound(const Pair& pair, const Kinematics& kin, double enough = 0.0) const;
+  // A cheap lower bound (a mesh's: its grid's if that reaches `needed`, else its tree searched
+  // until it is known to reach `enough`).
+  // Whether the pair's bound below `needed` serves as its distance (a mesh's: exact or from the
+  // grid); otherwise the exact distance is computed there.
+  bool bound_serves(const Pair& pair) const;
+  double pair_bound(const Pair& pair, const Kinematics& kin, double needed = 0.0,
+                    double enough = 0.0) const;
   // Lower bounds of the pairs' distances met along one edge: at fraction at[k], pair k was at
   // least lower[k] away; it changes by at most its rate per unit fraction (the motion bound).
   struct PairMemory {

@@ -209,10 +209,15 @@ double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& se
          first.radius - second.radius;
 }
 
-double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape, double enough) {
+double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape, double needed,
+                           double enough) {
   if (shape.kind == ShapeKind::mesh) {
-    const double axis = shape.mesh->segment_distance(capsule.a(), capsule.b(),
-                                                     std::max(0.0, enough) + capsule.radius);
+    const double box = shape.mesh->box_bound(capsule.a(), capsule.b()) - capsule.radius;
+    if (box >= needed) return box;
+    const double grid = shape.mesh->grid_bound(capsule.a(), capsule.b()) - capsule.radius;
+    if (grid >= needed || grid >= shape.mesh->grid_step()) return grid;
+    const double axis = shape.mesh->segment_distance(
+        capsule.a(), capsule.b(), std::max({0.0, needed, enough}) + capsule.radius);
     return axis > 0.0 ? axis - capsule.radius : -capsule.radius;
   }
   if (shape.kind == ShapeKind::box) {   // the capsule's centre from the box, less its reach

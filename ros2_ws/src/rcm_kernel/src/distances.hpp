@@ -43,8 +43,11 @@ double capsule_shape(const PlacedCapsule& capsule, const Shape& shape);
 // for an ellipsoid also from its unit-sphere frame (distances shrink at most by its smallest
 // semi-axis there).
 double capsule_capsule_bound(const PlacedCapsule& first, const PlacedCapsule& second);
-// For a mesh: its tree searched only until the distance is known to be at least `enough` (the
-// exact distance when it is less).
-double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape, double enough = 0.0);
+// For a mesh: its box's or grid's bound when that reaches `needed`, or the grid's when it is at
+// least a grid step (then within 2.25 steps of the exact: a lower bound to certify with),
+// else its tree searched only until the distance is known to be at least max(needed, enough)
+// (the exact distance when it is less).
+double capsule_shape_bound(const PlacedCapsule& capsule, const Shape& shape, double needed = 0.0,
+                           double enough = 0.0);
 
 }  // namespace rcm

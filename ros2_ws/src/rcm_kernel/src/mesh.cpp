@@ -89,6 +89,41 @@ Mesh::Mesh(std::vector<Vec3> vertices, std::vector<std::array<int, 3>> triangles
   nodes_.reserve(2 * triangles_.size() / kLeafTriangles + 2);
   build(0, static_cast<int>(triangles_.size()));
   set_pseudo_normals();
+  build_hints();
+}
+
+namespace {
+constexpr double kHintNodes = 1 << 15;  // the grid's node count, about (its cost: a search each)
+}  // namespace
+
+void Mesh::build_hints() {
+  const Vec3 extent = nodes_[0].high - nodes_[0].low;
+  const double volume = std::max(extent.prod(), std::pow(extent.maxCoeff(), 3) * 1e-6);
+  hints_.step = std::max(std::cbrt(volume / kHintNodes), 1e-9);
+  hints_.origin = nodes_[0].low - Vec3::Constant(hints_.step);
+  for (int i = 0; i < 3; ++i)
+    hints_.size[i] = static_cast<int>(std::ceil(extent[i] / hints_.step)) + 3;
+  const size_t count = static_cast<size_t>(hints_.size.prod());
+  hints_.nearest.resize(count);
+  hints_.distance.resize(count);
+  int hint = 0;  // the previous node's (x runs fastest): a neighbour's nearest is near
+  for (size_t index = 0; index < count; ++index) {
+    const Vec3 node = hints_.node(index);
+    const Nearest found = nearest(node, hint);
+    hint = hints_.nearest[index] = found.triangle;
+    hints_.distance[index] = signed_of(node, found);
+  }
+}
+
+size_t Mesh::HintGrid::at(const Vec3& x) const {
+  const Eigen::Array3d cell = ((x - origin) / step).array().round();
+  const Eigen::Array3i index = cell.max(0.0).min((size - 1).cast<double>()).cast<int>();
+  return static_cast<size_t>(index[0] + size[0] * (index[1] + size[1] * index[2]));
+}
+
+Vec3 Mesh::HintGrid::node(size_t index) const {
+  const int x = static_cast<int>(index % size[0]), rest = static_cast<int>(index / size[0]);
+  return origin + step * Vec3(x, rest % size[1], rest / size[1]);
 }
 
 void Mesh::set_pseudo_normals() {
@@ -146,7 +181,7 @@ int Mesh::build(int first, int count) {
     for (int index : triangles_[order_[k]])
       radius = std::max(radius, (vertices_[index] - centre).norm());
   const int id = static_cast<int>(nodes_.size());
-  nodes_.push_back({centre, radius, first, count, -1, -1});
+  nodes_.push_back({low, high, centre, radius, first, count, -1, -1});
   if (count <= kLeafTriangles) return id;
   int axis = 0;
   (centroid_high - centroid_low).maxCoeff(&axis);
@@ -165,75 +200,165 @@ int Mesh::build(int first, int count) {
   return id;
 }
 
+bool Mesh::segment_meets(const Node& node, const Vec3& a, const Vec3& d, const Vec3& inverse,
+                         double margin, double& entering) const {
+  // Slabs: the segment's parameter range inside each axis's pair of planes, intersected.
+  double low = 0.0, high = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    const double below = node.low[i] - margin, above = node.high[i] + margin;
+    if (d[i] == 0.0) {
+      if (a[i] < below || a[i] > above) return false;
+      continue;
+    }
+    const double t0 = (below - a[i]) * inverse[i], t1 = (above - a[i]) * inverse[i];
+    low = std::max(low, std::min(t0, t1));
+    high = std::min(high, std::max(t0, t1));
+    if (low > high) return false;
+  }
+  entering = low;
+  return true;
+}
+
+namespace {
+
+// Squared distance between the boxes [low, high] and [other_low, other_high] (a point's box: the
+// point twice): a lower bound of every distance between what they hold.
+double box_gap_sq(const Vec3& low, const Vec3& high, const Vec3& other_low, const Vec3& other_high) {
+  return (low - other_high).cwiseMax(other_low - high).cwiseMax(0.0).squaredNorm();
+}
+
+struct Pending {
+  int node;
+  double bound;   // a lower bound of what the node holds (squared for points)
+};
+
+}  // namespace
+
+double Mesh::segment_bound(const Node& node, const Vec3& a, const Vec3& b, const Vec3& low,
+                           const Vec3& high) const {
+  return std::max(point_segment(node.centre, a, b) - node.radius,
+                  std::sqrt(box_gap_sq(node.low, node.high, low, high)));
+}
+
 double Mesh::triangle_distance(int triangle, const Vec3& a, const Vec3& b) const {
   const auto& t = triangles_[triangle];
   return segment_triangle(a, b, vertices_[t[0]], vertices_[t[1]], vertices_[t[2]]);
 }
 
+double Mesh::box_bound(const Vec3& a, const Vec3& b) const {
+  return std::sqrt(box_gap_sq(nodes_[0].low, nodes_[0].high, a.cwiseMin(b), a.cwiseMax(b)));
+}
+
+double Mesh::grid_bound(const Vec3& a, const Vec3& b) const {
+  const Vec3 d = b - a;
+  const int pieces = std::max(1, static_cast<int>(std::ceil(d.norm() / hints_.step)));
+  const double reach = 0.5 * d.norm() / pieces;  // of a piece's middle: its ends
+  double bound = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < pieces; ++k) {
+    const Vec3 middle = a + (k + 0.5) / pieces * d;
+    const size_t index = hints_.at(middle);
+    // Off the grid (its nearest node on the border) the mesh's box may bound it better.
+    const double near_node = std::abs(hints_.distance[index]) - (middle - hints_.node(index)).norm();
+    const double box = std::sqrt(box_gap_sq(nodes_[0].low, nodes_[0].high, middle, middle));
+    bound = std::min(bound, std::max(near_node, box) - reach);
+  }
+  return bound;
+}
+
 double Mesh::segment_distance(const Vec3& a, const Vec3& b, double stop) const {
-  // Depth first, the nearer child first; a node whose sphere is farther than the best distance
-  // found (at first `stop`) cannot hold a nearer triangle.
-  double best = stop;
-  int stack[128];
+  // Depth first, the nearer child first (by the gap between its box and the segment's); a node
+  // whose box, grown by the best distance found (at first `stop`), the segment misses cannot hold
+  // a nearer triangle (the grown box holds every point that near to the box).
+  const Vec3 d = b - a, inverse = d.cwiseInverse();
+  const Vec3 low = a.cwiseMin(b), high = a.cwiseMax(b);
+  double best = stop, entering = 0.0;
+  Pending stack[128];
   int size = 0;
-  stack[size++] = 0;
+  stack[size++] = {0, 0.0};
   while (size > 0 && best > 0.0) {
-    const Node& node = nodes_[stack[--size]];
-    if (point_segment(node.centre, a, b) - node.radius >= best) continue;
+    const Pending top = stack[--size];
+    const Node& node = nodes_[top.node];
+    if (top.bound >= best || !segment_meets(node, a, d, inverse, best, entering)) continue;
     if (node.left < 0) {
       for (int k = node.first; k < node.first + node.count; ++k)
         best = std::min(best, triangle_distance(order_[k], a, b));
       continue;
     }
     const Node &left = nodes_[node.left], &right = nodes_[node.right];
-    const double to_left = point_segment(left.centre, a, b) - left.radius;
-    const double to_right = point_segment(right.centre, a, b) - right.radius;
+    const double to_left = segment_bound(left, a, b, low, high);
+    const double to_right = segment_bound(right, a, b, low, high);
     const bool left_first = to_left <= to_right;   // pushed last: popped first
-    stack[size++] = left_first ? node.right : node.left;
-    stack[size++] = left_first ? node.left : node.right;
+    stack[size++] = left_first ? Pending{node.right, to_right} : Pending{node.left, to_left};
+    stack[size++] = left_first ? Pending{node.left, to_left} : Pending{node.right, to_right};
   }
   return best;
 }
 
-double Mesh::signed_distance(const Vec3& x) const {
-  // The nearest triangle, depth first as segment_distance (the point as a segment of length 0).
-  double best = std::numeric_limits<double>::infinity();
-  Vec3 nearest = x;
-  int nearest_triangle = 0, nearest_feature = 6;
-  int stack[128];
+Mesh::Nearest Mesh::nearest(const Vec3& x, int hint) const {
+  // Depth first, the nearer box first; boxes no nearer than the best triangle so far (at first
+  // the hint) are skipped.
+  Nearest best{std::numeric_limits<double>::infinity(), x, hint, 6};
+  auto consider = [&](int triangle) {
+    const auto& t = triangles_[triangle];
+    int feature = 6;
+    const Vec3 point = nearest_on_triangle(x, vertices_[t[0]], vertices_[t[1]], vertices_[t[2]], feature);
+    const double distance_sq = (point - x).squaredNorm();
+    if (distance_sq < best.distance_sq) best = {distance_sq, point, triangle, feature};
+  };
+  consider(hint);
+  Pending stack[128];
   int size = 0;
-  stack[size++] = 0;
+  stack[size++] = {0, 0.0};
   while (size > 0) {
-    const Node& node = nodes_[stack[--size]];
-    if ((node.centre - x).norm() - node.radius >= best) continue;
+    const Pending top = stack[--size];
+    if (top.bound >= best.distance_sq) continue;
+    const Node& node = nodes_[top.node];
     if (node.left < 0) {
-      for (int k = node.first; k < node.first + node.count; ++k) {
-        const auto& t = triangles_[order_[k]];
-        int feature = 6;
-        const Vec3 point = nearest_on_triangle(x, vertices_[t[0]], vertices_[t[1]], vertices_[t[2]], feature);
-        const double distance = (point - x).norm();
-        if (distance < best) best = distance, nearest = point, nearest_triangle = order_[k], nearest_feature = feature;
-      }
+      for (int k = node.first; k < node.first + node.count; ++k) consider(order_[k]);
       continue;
     }
-    const bool left_first = (nodes_[node.left].centre - x).squaredNorm() <=
-                            (nodes_[node.right].centre - x).squaredNorm();
-    stack[size++] = left_first ? node.right : node.left;
-    stack[size++] = left_first ? node.left : node.right;
+    const Node &left = nodes_[node.left], &right = nodes_[node.right];
+    const double to_left = box_gap_sq(left.low, left.high, x, x);
+    const double to_right = box_gap_sq(right.low, right.high, x, x);
+    const bool left_first = to_left <= to_right;
+    stack[size++] = left_first ? Pending{node.right, to_right} : Pending{node.left, to_left};
+    stack[size++] = left_first ? Pending{node.left, to_left} : Pending{node.right, to_right};
   }
-  const double side = (x - nearest).dot(pseudo_normal(nearest_triangle, nearest_feature));
-  return side < 0.0 ? -best : best;
+  return best;
+}
+
+double Mesh::signed_of(const Vec3& x, const Nearest& found) const {
+  const double distance = std::sqrt(found.distance_sq);
+  const double side = (x - found.point).dot(pseudo_normal(found.triangle, found.feature));
+  return side < 0.0 ? -distance : distance;
+}
+
+double Mesh::signed_distance(const Vec3& x) const {
+  return signed_of(x, nearest(x, hints_.nearest[hints_.at(x)]));
+}
+
+double Mesh::signed_distance_bound(const Vec3& x) const {
+  const size_t index = hints_.at(x);
+  const double node = hints_.distance[index], away = (x - hints_.node(index)).norm();
+  // Only where it leaves a step of margin: nearer the surface its bound would be too small to
+  // certify an edge with.
+  if (std::abs(node) >= away + hints_.step) return node < 0.0 ? node + away : node - away;
+  return signed_of(x, nearest(x, hints_.nearest[index]));
 }
 
 double Mesh::first_crossing(const Vec3& a, const Vec3& b, bool& leaving) const {
-  double first = std::numeric_limits<double>::infinity();
+  // Boxes the segment meets (grown by a hair against rounding at their faces) before the first
+  // crossing found.
+  constexpr double kHair = 1e-12;
+  const Vec3 d = b - a, inverse = d.cwiseInverse();
+  double first = std::numeric_limits<double>::infinity(), entering = 0.0;
   int crossed = -1;
   int stack[128];
   int size = 0;
   stack[size++] = 0;
   while (size > 0) {
     const Node& node = nodes_[stack[--size]];
-    if (point_segment(node.centre, a, b) > node.radius) continue;
+    if (!segment_meets(node, a, d, inverse, kHair, entering) || entering > first) continue;
     if (node.left >= 0) {
       stack[size++] = node.left;
       stack[size++] = node.right;
