@@ -17,6 +17,9 @@ from rcm_msgs.srv import PlanPath
 from rcm_planner.client import RcmPlannerClient
 from rcm_planner.core import PlanRequest, RcmConstraint, RcmPlanner
 from rcm_planner.ros.conversions import constraint_from_msg, constraint_to_msg
+from rcm_planner.ros.scene_conversions import Operation, scene_object
+
+BUMP = "soak_bump"  # a sphere at the goal's link 6 of the default problem, clear of its start
 
 
 def latency_requests(pairs, count: int, port: RcmConstraint | None = None) -> list:
@@ -90,6 +93,38 @@ def offline_planning_time(request: PlanPath.Request, planner: RcmPlanner) -> flo
     return result.metrics.planning_time
 
 
+def scene_change_latency(client: RcmPlannerClient, problem, count: int) -> dict:
+    """`count` times the sphere BUMP added, then removed (rcm_planner/apply_scene), each change
+    followed at once by a plan from the problem's start to its goal: refused naming the sphere
+    while it is there, solved once it is gone. Medians [ms] of the changes' round trips and of
+    the following plan's answer after the change's response; how many plans saw their change."""
+    request = PlanPath.Request(
+        planner="rrt_connect", start=problem.start.tolist(), goal=problem.goal.tolist(), seed=1
+    )
+    added = scene_object(BUMP, shape="sphere", dimensions=[0.04], position=[0.323, 0.412, 0.864])
+    removed = scene_object(BUMP, Operation.REMOVE)
+    changes, answers, seen, failures = [], [], 0, []
+    for _ in range(count):
+        for change, blocked in ((added, True), (removed, False)):
+            started = time.perf_counter()
+            response = client.apply_scene(change)
+            changes.append(time.perf_counter() - started)
+            if not response.success:
+                failures.append(f"scene change: {response.message}")
+                continue
+            responded = time.perf_counter()
+            plan = client.call(request, timeout=REQUEST_TIMEOUT)
+            answers.append(time.perf_counter() - responded)
+            seen += (BUMP in plan.message and not plan.success) if blocked else plan.success
+    return {
+        "changes": len(changes),
+        "change_round_trip_ms": 1e3 * statistics.median(changes),
+        "next_answer_ms": 1e3 * statistics.median(answers) if answers else float("nan"),
+        "planned_in_new_scene": int(seen),
+        "failures": failures,
+    }
+
+
 def _medians_ms(calls: dict) -> dict:
     ms = 1e3
     return {
@@ -109,7 +144,9 @@ def measure_latency(client, contexts: list[ClientContext], pairs, count: int) ->
     single, new = timed_calls(client, requests, planner), timed_calls(client, new_ports, planner)
     empty = empty_round_trips(client, count)
     results, _ = run_clients(contexts, lambda k, each: timed_calls(each, requests))
+    scene = scene_change_latency(client, planner.problem, max(1, count // 5))
     failures = single["failures"] + new["failures"] + [f for r in results for f in r["failures"]]
+    failures += scene["failures"]
     ms = 1e3
     return {
         "failures": failures,
@@ -120,6 +157,7 @@ def measure_latency(client, contexts: list[ClientContext], pairs, count: int) ->
         "concurrent_latency_ms": [
             ms * statistics.median(r["latencies"]) for r in results if "latencies" in r
         ],
+        "scene_change": scene,
     }
 
 
@@ -141,4 +179,17 @@ def latency_summary(latency: dict) -> str:
         f"{len(concurrent)} at once: medians "
         + ", ".join(f"{value:.2f}" for value in concurrent)
         + f" ms (worst {worst / single:.1f}x one client)"
+        + _scene_change_summary(latency.get("scene_change"))
+    )
+
+
+def _scene_change_summary(scene: dict | None) -> str:
+    """The scene changes' clause (soaks before it was measured have none)."""
+    if not scene:
+        return ""
+    return (
+        f"; {scene['changes']} scene changes (a sphere added, removed): median "
+        f"{scene['change_round_trip_ms']:.2f} ms a change, the plan sent right after each "
+        f"answered {scene['next_answer_ms']:.2f} ms after the change's response, "
+        f"{scene['planned_in_new_scene']} of {scene['changes']} in the new scene"
     )

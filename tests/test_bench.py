@@ -68,7 +68,8 @@ def test_quick_run_solves_every_scene_with_every_planner(quick_run):
     _, report = quick_run
     env = report["environment"]
     assert env["cpus"] >= 1 and env["python"] and env["versions"]["pin"] and env["date"]
-    assert set(report["scenes"]) == {"seed_report", "seed_strict", "seed_patient"}
+    assert set(report["scenes"]) == set(runner.SCENES)
+    assert "seed_patient_mesh" in runner.SCENES
     for scene, data in report["scenes"].items():
         ours, tolerance = data["ours"], load_problem(scene).constraint.tolerance
         assert set(ours["trials"]) == {*runner.OURS, runner.OWN_PORT, runner.NEW_PORT}
@@ -89,9 +90,12 @@ def test_quick_run_solves_every_scene_with_every_planner(quick_run):
 
 def test_quick_run_has_micro_benchmarks_harder_scenes_and_scaling(quick_run):
     _, report = quick_run
-    for scene in ("seed_strict", "seed_patient"):
+    for scene in ("seed_strict", "seed_patient", "seed_patient_mesh"):
         for call, times in report["micro"][scene].items():
             assert times["kernel"] > 0 and times["reference"] > 0, call
+    changes = report["scene_changes"]
+    assert [c["scene"] for c in changes] == ["seed_patient", "seed_patient_mesh"]
+    assert all(c["next_request_in_new_scene"] and c["seconds"] > 0 for c in changes)
     hard = report["hard"]
     assert len(hard) == 4 and all(
         row["separation"] >= 1.5 and row["line_miss"] >= 0.05 for row in hard
@@ -123,12 +127,14 @@ def test_quick_run_writes_the_report_and_figures(quick_run):
         "## Micro-benchmarks",
         "## Where the whole request goes",
         "## Harder scenes",
+        "Scene changes (medians): add a sphere to `seed_patient`",
+        "`seed_patient_mesh` (the torso as 5,120 triangles): a configuration check",
     ):
         assert heading in table
     assert "| rrt_connect |" in table and "- rrt_connect (new port) solved 4 of 4" in table
     for stem in ("seed_report", "seed_strict", "seed_patient"):
         assert f"- {stem}: a request with its own port takes" in table
-    for stem in ("seed_report", "seed_strict", "seed_patient"):
+    for stem in runner.SCENES:
         for key, *_ in plots.METRICS:
             png = out / f"{stem}_{key}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png

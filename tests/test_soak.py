@@ -48,6 +48,8 @@ def test_short_soak_overlap_own_answers_time_limit_and_memory(planner, processes
     assert latency["requests"] == 10 and len(latency["concurrent_latency_ms"]) == 4
     assert latency["planning_time_ms"] > 0 and latency["offline_planning_time_ms"] > 0
     assert latency["new_port"]["planning_time_ms"] > 0  # answered with a port of its own
+    scene = latency["scene_change"]  # each plan right after a change's response planned in it
+    assert scene["changes"] == 4 and scene["planned_in_new_scene"] == 4
     assert report["time_limit"]["round_trip"] <= report["time_limit"]["allowed"]
     memory = report["memory"]
     assert memory["answered"] == 200 and memory["rss_kb_per_request"] < 16.0

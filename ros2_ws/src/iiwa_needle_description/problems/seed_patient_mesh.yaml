@@ -10,6 +10,8 @@ rcm:
   tolerance: 0.010
   safety_radius: 0.25
   max_tilt: 1.0471975512
+start: {pose: seed_start_mesh}  # the seed's start and goal projected onto this port's RCM manifold
+goal: {pose: seed_goal_mesh}
 obstacles:
   - {name: table, type: box, center: [0.85, 0.75, 0.096459], size: [0.60, 1.90, 0.192918]}
   - {name: torso, type: mesh, role: patient, path: meshes/torso.stl, center: [0.827104, 0.733661, 0.392918]}

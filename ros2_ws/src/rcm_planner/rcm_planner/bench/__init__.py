@@ -42,10 +42,11 @@ from .runner import (
     run_ompl,
     run_ours,
 )
+from .scene_change import scene_changes
 from .scenes import OBSTACLE_COUNTS, SCALING_SCENE, TOLERANCES_MM, run_scaling
 from .stats import best_ompl, stat, summarise
 
-MICRO_SCENES = ("seed_strict", "seed_patient")
+MICRO_SCENES = ("seed_strict", "seed_patient", "seed_patient_mesh")
 HARD_TRIALS = 3
 HARD_TIME_LIMIT = (
     1.0  # s per trial: the seed planners often cannot hit a 2-10 mm shell by rejection
@@ -127,6 +128,9 @@ def _kernel_parts(
         report["micro"] = {
             scene: micro_benchmarks(make_planner(scene, robot), count) for scene in MICRO_SCENES
         }
+        print("scene changes", flush=True)
+        planners = (make_planner(scene, robot) for scene in ("seed_patient", "seed_patient_mesh"))
+        report["scene_changes"] = scene_changes(*planners, 5 if args.quick else 21)
     if args.hard_scenes:
         count = min(args.hard_scenes, 4) if args.quick else args.hard_scenes
         seeds = [1] if args.quick else list(range(1, HARD_TRIALS + 1))

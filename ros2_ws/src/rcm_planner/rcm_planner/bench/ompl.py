@@ -2,9 +2,10 @@
 
 Shared with our planners: the constraint (our codimension-2 residual rcm_residual and its Jacobian,
 as an ompl.base.Constraint), state validity (our ValidityChecker.is_valid: every check of the
-problem), start, goal and goal region (joint-space L2 ball of goal_tolerance), the seeds. OMPL's
-own: sampling, steering on the manifold, motion validation and search. Every path OMPL returns is
-measured afterwards by our metrics and certified edge check, exactly as ours are.
+problem, answered by the compiled kernel as our planners' are: the reference's verdicts,
+tests/test_kernel.py), start, goal and goal region (joint-space L2 ball of goal_tolerance), the
+seeds. OMPL's own: sampling, steering on the manifold, motion validation and search. Every path
+OMPL returns is measured afterwards by our metrics and certified edge check, exactly as ours are.
 
 Importing this module fails with ImportError when the optional `ompl` package is missing (see
 requirements/python.txt); the benchmark then skips the OMPL part.
@@ -25,6 +26,7 @@ from ompl import util as ou
 
 from ..core import RobotData, ValidityChecker, path_metrics, rcm_residual, rcm_residual_jacobian
 from ..core.metrics import path_length
+from ..core.native import NativeChecker
 from ..core.space import ConstrainedSpace
 
 VERSION = metadata.version("ompl")
@@ -188,16 +190,24 @@ def _spaces(checker: ValidityChecker, config: OmplConfig):
     return space, information(space), constraint
 
 
-def _setup(checker: ValidityChecker, config: OmplConfig, start, goal, goal_tolerance: float):
-    """An OMPL SimpleSetup of the problem; returns it, its planner, objective, space information,
-    constraint (None: rejecting) and the validity-check counter."""
+def _setup(
+    checker: ValidityChecker,
+    kernel: NativeChecker,
+    config: OmplConfig,
+    start,
+    goal,
+    goal_tolerance: float,
+):
+    """An OMPL SimpleSetup of the problem, states checked by `kernel` (checker's checks);
+    returns it, its planner, objective, space information, constraint (None: rejecting) and the
+    validity-check counter."""
     nq = checker.robot.nq
     space, info, constraint = _spaces(checker, config)
     counter = {"validity_checks": 0}
 
     def is_valid(state) -> bool:
         counter["validity_checks"] += 1
-        return checker.is_valid(np.array([state[i] for i in range(nq)]))
+        return kernel.is_valid(np.array([state[i] for i in range(nq)]))
 
     setup = og.SimpleSetup(info)
     setup.setStateValidityChecker(is_valid)
@@ -237,7 +247,7 @@ def _solve(setup, objective, optimizing: bool, time_limit: float, budget: float)
     return status, first, solve_time
 
 
-def _path_figures(checker: ValidityChecker, solution, goal, first: float, trial: dict) -> dict:
+def _path_figures(checker: NativeChecker, solution, goal, first: float, trial: dict) -> dict:
     """Our metrics of OMPL's solution, along the states its motion validation stepped through."""
     nq = checker.robot.nq
     raw = _states(solution, nq)
@@ -267,6 +277,7 @@ def _path_figures(checker: ValidityChecker, solution, goal, first: float, trial:
 
 def run_trial(
     checker: ValidityChecker,
+    kernel: NativeChecker,
     config: OmplConfig,
     start: np.ndarray,
     goal: np.ndarray,
@@ -280,7 +291,7 @@ def run_trial(
     solution), then improve it until `budget` seconds of solve time are spent in all."""
     _seed(seed)
     setup, planner, objective, info, constraint, counter = _setup(
-        checker, config, start, goal, goal_tolerance
+        checker, kernel, config, start, goal, goal_tolerance
     )
     status, first, solve_time = _solve(setup, objective, config.optimizing, time_limit, budget)
     success = bool(setup.haveExactSolutionPath())
@@ -296,7 +307,7 @@ def run_trial(
         "constraint_calls": constraint.calls if constraint is not None else 0,
     }
     if success:
-        trial.update(_path_figures(checker, setup.getSolutionPath(), goal, first, trial))
+        trial.update(_path_figures(kernel, setup.getSolutionPath(), goal, first, trial))
     return trial
 
 
@@ -310,11 +321,13 @@ def run_trials(
     time_limit: float,
     budget: float,
 ) -> list[dict]:
-    trials = []
+    trials, kernel = [], NativeChecker.from_checker(checker)
     for seed in seeds:
         try:
             trials.append(
-                run_trial(checker, config, start, goal, goal_tolerance, seed, time_limit, budget)
+                run_trial(
+                    checker, kernel, config, start, goal, goal_tolerance, seed, time_limit, budget
+                )
             )
         except Exception as error:  # an OMPL feature that fails: record its exact error, go on
             trials.append(

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from .report_kernel import hard_row, hard_sentences, own_port_sentences, phase_rows
 from .runner import NEW_PORT, OURS
+from .scene_change import mesh_lines
 from .stats import stat, time_key
 
 BENCH_BLOCK = "rcm bench"  # the README's block of these numbers (markers)
-TABLE_SCENES = ("seed_strict", "seed_patient")
+TABLE_SCENES = ("seed_strict", "seed_patient", "seed_patient_mesh")
 PEERS = ("PJ", "AT", "TB", "RV")  # OMPL's spaces, RRTConnect on each in the tables
 PHASE_ROWS = ("rrt_connect", NEW_PORT, "rrt_star")
 
@@ -166,6 +167,7 @@ def excerpt(summary: dict) -> str:
     lines += _phase_table(scenes)
     if "micro" in summary:
         lines += [_micro_line(summary["micro"]), ""]
+    lines += mesh_lines(summary)
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from .report_kernel import hard_section, micro_table, phase_table
+from .scene_change import mesh_lines
 from .scenes import SCALING_SCENE
 from .stats import stat, time_key
 
@@ -295,6 +296,7 @@ def readme_table(report: dict) -> str:
     for scene in report["settings"]["scenes"]:
         lines += _scene(scene, report["scenes"][scene])
     lines += phase_table(report["scenes"])
+    lines += mesh_lines(report)
     if "hard" in report:
         lines += hard_section(report["hard"])
     if "ompl_skipped" in report:

@@ -21,6 +21,7 @@ from ..core import (
     RcmPlanner,
     RobotModel,
     ValidityChecker,
+    native,
     path_metrics,
 )
 from .stats import summarise
@@ -33,7 +34,7 @@ except ImportError as error:  # optional dependency (requirements/python.txt)
     bench_ompl = None
     OMPL_MISSING = f"{type(error).__name__}: {error}"
 
-SCENES = ("seed_report", "seed_strict", "seed_patient")
+SCENES = ("seed_report", "seed_strict", "seed_patient", "seed_patient_mesh")
 OURS = ("rrt", "rrt_star", "informed_rrt_star", "rrt_connect")
 OWN_PORT_PLANNER = "rrt_connect"  # the planner whose requests also carry their own port
 OWN_PORT, NEW_PORT = f"{OWN_PORT_PLANNER} (own port)", f"{OWN_PORT_PLANNER} (new port)"
@@ -139,13 +140,15 @@ def our_trial(
     trial.update({f"phase_{phase}": seconds for phase, seconds in result.phases.items()})
     if result.search is not None and result.search.path is not None:
         checker = planner.checker(planner.request_constraint(case.constraint))
+        if planner.settings.kernel == "native":  # the same verdicts (tests/test_kernel.py), fast
+            checker = native.NativeChecker.from_checker(checker)
         trial.update(_raw_figures(planner, checker, result, case))
     elif not result.success:
         trial["error"] = result.message
     return trial
 
 
-def _raw_figures(planner: RcmPlanner, checker: ValidityChecker, result, case: Case) -> dict:
+def _raw_figures(planner: RcmPlanner, checker, result, case: Case) -> dict:
     """The search path's figures (what the seed measured: it had no shortcutting)."""
     raw = result.search.path
     metrics = path_metrics(

@@ -46,6 +46,10 @@ class MeshBody:
         distance = coal.distance(self._tree, self._origin, self._probe, at, request, result)
         return max(0.0, distance + PROBE_RADIUS), int(result.b1)  # b1: the mesh's triangle
 
+    def surface_distance(self, x) -> float:
+        """Distance from the surface [m], inside or out."""
+        return self._nearest(x)[0]
+
     def signed_distance(self, x) -> float:
         """Distance from the surface [m], negative inside."""
         distance, _ = self._nearest(x)

@@ -96,6 +96,13 @@ class Obstacle:
         local = self._local(x)
         return float(np.max(np.abs(local)) if self.kind == "box" else math.sqrt(local @ local))
 
+    def surface_offset(self, x) -> float:
+        """How far x is off the surface [m], roughly for the convex bodies (the gauge's offset
+        times gauge_scale); a mesh's distance, which needs no inside test."""
+        if self.mesh_body is not None:
+            return self.mesh_body.surface_distance(x)
+        return abs(self.depth_value(x) - 1.0) * self.gauge_scale
+
     def depth_values(self, points: np.ndarray) -> np.ndarray:
         """depth_value at each row of `points` (n, 3), in one pass."""
         if self.mesh_body is not None:
@@ -223,7 +230,7 @@ PORT_NORMAL_ANGLE = math.radians(
 
 def port_violation(body: Obstacle, constraint) -> str:
     """Why the RCM port does not sit on the patient body as the port checks need, or ""."""
-    off = abs(body.depth_value(constraint.point) - 1.0) * body.gauge_scale
+    off = body.surface_offset(constraint.point)
     if off > PORT_ON_SURFACE:
         return (
             f"rcm.point {np.round(constraint.point, 4).tolist()} m is not on the surface of "
