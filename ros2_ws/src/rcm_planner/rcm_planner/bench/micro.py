@@ -1,7 +1,8 @@
 """Micro-benchmarks of `rcm bench`: the compiled kernel's hot calls beside the Python reference's,
 in the same run (medians per call). Configuration checks run over distinct configurations near the
 RCM manifold (the reference keeps a cache: distinct ones defeat it); the batched figure is per
-configuration of one is_valid_many call, the per-call one includes the binding."""
+configuration of one is_valid_many call, the per-call one includes the binding; the edge figure
+is the kernel's check_edge (its verdict, without the reference's report of a failed edge)."""
 
 from __future__ import annotations
 
@@ -71,7 +72,9 @@ def micro_benchmarks(planner, configurations: int, seed: int = 0) -> dict[str, d
             "reference": per_item(checker.is_valid, qs[-reference_count:], 1),
         },
         f"certified {EDGE_LENGTH:g} rad edge": {
-            "kernel": per_item(lambda e: kernel.check_edge(*e), edges),
+            # The kernel's verdict alone: NativeChecker.check_edge adds the reference's report
+            # of a failed edge (milliseconds on a mesh body), which the planners do not ask for.
+            "kernel": per_item(lambda e: kernel.native.check_edge(*e), edges),
             "reference": per_item(
                 lambda e: checker.check_edge(*e), edges[: reference_count // 10 + 1], 1
             ),
