@@ -8,6 +8,7 @@ the goal then.
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -16,6 +17,16 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from rcm_msgs.action import ExecuteTrajectory
+
+GOAL_SERVICE = "/iiwa/execute_trajectory/_action/send_goal"
+
+
+def _sees_a_goal_client(node) -> bool:
+    for name, namespace in node.get_node_names_and_namespaces():
+        clients = node.get_client_names_and_types_by_node(name, namespace)
+        if any(service == GOAL_SERVICE for service, _ in clients):
+            return True
+    return False
 
 
 def main() -> None:
@@ -54,6 +65,12 @@ def main() -> None:
     )
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
+    # Serving once it has discovered the planner's goal client: a goal sent before that could
+    # have its answer dropped by the middleware (the server not yet matched with the client's
+    # reader), and the planner would report an unanswered goal, not a hung one.
+    deadline = time.monotonic() + 10.0
+    while not _sees_a_goal_client(node) and time.monotonic() < deadline and not stop.is_set():
+        executor.spin_once(timeout_sec=0.05)
     print("serving /iiwa/execute_trajectory", flush=True)
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.1)
